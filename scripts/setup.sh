@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Sourced by main.sh and test.sh: makes the venv, installs the pinned dependencies and
+# builds the workspace. Idempotent: a second run reinstalls nothing and rebuilds quickly.
+# Uses /opt/ros/jazzy when the machine has it, the pinned ROS 2 wheels otherwise.
+set -eo pipefail
+HYLOS_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+VENV="$HYLOS_ROOT/.venv"
+
+pick_python() {
+  for py in python3.12 python3.11 python3; do
+    if command -v "$py" >/dev/null 2>&1; then echo "$py"; return; fi
+  done
+  echo 'error: no python3.11 or python3.12 found' >&2
+  exit 1
+}
+
+if [ -f /opt/ros/jazzy/setup.bash ]; then
+  # shellcheck disable=SC1091
+  source /opt/ros/jazzy/setup.bash
+  REQS=("$HYLOS_ROOT/requirements.txt")
+  VENV_FLAGS=(--system-site-packages)
+else
+  REQS=("$HYLOS_ROOT/requirements-ros.txt" "$HYLOS_ROOT/requirements.txt")
+  VENV_FLAGS=()
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[setup] creating $VENV"
+  "$(pick_python)" -m venv "${VENV_FLAGS[@]}" "$VENV"
+fi
+# shellcheck disable=SC1091
+source "$VENV/bin/activate"
+
+STAMP="$VENV/.requirements.sha256"
+WANT=$(cat "${REQS[@]}" | sha256sum | cut -d' ' -f1)
+if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
+  echo '[setup] installing pinned dependencies (first run takes a few minutes)'
+  python -m pip install --quiet --disable-pip-version-check "${REQS[@]/#/-r}"
+  echo "$WANT" > "$STAMP"
+fi
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 90) + 1 ))}
+export ROS_LOG_DIR="$HYLOS_ROOT/build/ros_log"
+export PYTHONDONTWRITEBYTECODE=1
+mkdir -p "$ROS_LOG_DIR"
+
+echo '[setup] colcon build'
+(cd "$HYLOS_ROOT" && colcon build --symlink-install --base-paths src \
+  --event-handlers console_stderr- > "$HYLOS_ROOT/build/colcon_build.log" 2>&1) || {
+  tail -40 "$HYLOS_ROOT/build/colcon_build.log"; echo '[setup] colcon build failed' >&2; exit 1; }
+# install/setup.bash reads unset variables: never source it under set -u.
+set +u
+# shellcheck disable=SC1091
+source "$HYLOS_ROOT/install/setup.bash"

@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'hylos_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Hylos posture suite maintainers',
+    maintainer_email='hylos@example.com',
+    description='Parameters, launch files and the scenario runner of the Hylos posture suite.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'run_scenario = hylos_bringup.run_scenario:main',
+            'compare = hylos_bringup.compare:main',
+        ],
+    },
+)
