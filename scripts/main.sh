@@ -3,4 +3,4 @@
 set -eo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$HYLOS_ROOT"
-model_report "$@"
+hylos_run hylos_posture model_report "$@"

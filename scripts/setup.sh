@@ -8,10 +8,11 @@ VENV="$HYLOS_ROOT/.venv"
 
 pick_python() {
   for py in python3.12 python3.11 python3; do
-    if command -v "$py" >/dev/null 2>&1; then echo "$py"; return; fi
+    if "$py" -c 'import sys; assert sys.version_info[:2] in ((3, 11), (3, 12))' 2>/dev/null
+    then echo "$py"; return 0; fi
   done
-  echo 'error: no python3.11 or python3.12 found' >&2
-  exit 1
+  echo 'error: no working python3.11 or python3.12 found' >&2
+  return 1
 }
 
 if [ -f /opt/ros/jazzy/setup.bash ]; then
@@ -26,16 +27,20 @@ fi
 
 if [ ! -x "$VENV/bin/python" ]; then
   echo "[setup] creating $VENV"
-  "$(pick_python)" -m venv "${VENV_FLAGS[@]}" "$VENV"
+  PYTHON=$(pick_python) || return 1 2>/dev/null || exit 1
+  "$PYTHON" -m venv "${VENV_FLAGS[@]}" "$VENV" || { rm -rf "$VENV"; return 1 2>/dev/null || exit 1; }
 fi
 # shellcheck disable=SC1091
-source "$VENV/bin/activate"
+source "$VENV/bin/activate" || return 1 2>/dev/null || exit 1
 
 STAMP="$VENV/.requirements.sha256"
 WANT=$(cat "${REQS[@]}" | sha256sum | cut -d' ' -f1)
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   echo '[setup] installing pinned dependencies (first run takes a few minutes)'
-  python -m pip install --quiet --disable-pip-version-check "${REQS[@]/#/-r}"
+  python -m pip install --quiet --disable-pip-version-check "${REQS[@]/#/-r}" \
+    > "$VENV/pip-install.log" 2>&1 || {
+    tail -30 "$VENV/pip-install.log"; echo '[setup] pip install failed' >&2
+    return 1 2>/dev/null || exit 1; }
   echo "$WANT" > "$STAMP"
 fi
 
@@ -49,6 +54,13 @@ echo '[setup] colcon build'
 (cd "$HYLOS_ROOT" && colcon build --symlink-install --base-paths src \
   --event-handlers console_stderr- > "$HYLOS_ROOT/build/colcon_build.log" 2>&1) || {
   tail -40 "$HYLOS_ROOT/build/colcon_build.log"; echo '[setup] colcon build failed' >&2; exit 1; }
+# `hylos_run <pkg> <exe> [args]`: what `ros2 run` does, for machines without the ros2 CLI.
+hylos_run() {
+  local exe="$HYLOS_ROOT/install/$1/lib/$1/$2"
+  if [ ! -x "$exe" ]; then echo "error: no executable $2 in package $1" >&2; return 1; fi
+  shift 2
+  "$exe" "$@"
+}
 # install/setup.bash reads unset variables: never source it under set -u.
 set +u
 # shellcheck disable=SC1091
