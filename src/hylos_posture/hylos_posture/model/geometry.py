@@ -5,9 +5,9 @@ One source of truth: the values live in ``hylos_bringup/config/hylos.yaml`` unde
 ``fl, fr, rl, rr`` (the paper's i = 1..4) in every array.
 """
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-import math
 from pathlib import Path
 
 import numpy as np

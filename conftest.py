@@ -1,0 +1,16 @@
+"""Every ROS process started under pytest keeps DDS on loopback, in a domain of its own
+(DESIGN.md section 8): this pytest process leases one for its in-process tests."""
+
+import os
+
+from hylos_bringup.ros_env import lease_domain_id
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_LOCALHOST_ONLY', None)
+os.environ.setdefault('ROS_LOG_DIR', os.path.join(os.path.dirname(__file__), 'build', 'ros_log'))
+_SESSION_LEASE = lease_domain_id()
+os.environ['ROS_DOMAIN_ID'] = str(_SESSION_LEASE.domain_id)
+
+
+def pytest_unconfigure(config):
+    _SESSION_LEASE.release()
