@@ -49,9 +49,12 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 90) + 1 ))}
 export ROS_LOG_DIR="$HYLOS_ROOT/build/ros_log"
 export PYTHONDONTWRITEBYTECODE=1
 mkdir -p "$ROS_LOG_DIR"
+# Quiet the matplotlib cache warning on machines with a read-only home.
+export MPLCONFIGDIR="$HYLOS_ROOT/build/mpl"
 
 echo '[setup] colcon build'
-(cd "$HYLOS_ROOT" && colcon build --symlink-install --base-paths src \
+# flock: parallel runs in one work tree must not build into build/ at the same time.
+(cd "$HYLOS_ROOT" && flock "$HYLOS_ROOT/build/.colcon.lock" colcon build --symlink-install --base-paths src \
   --event-handlers console_stderr- > "$HYLOS_ROOT/build/colcon_build.log" 2>&1) || {
   tail -40 "$HYLOS_ROOT/build/colcon_build.log"; echo '[setup] colcon build failed' >&2; exit 1; }
 # `hylos_run <pkg> <exe> [args]`: what `ros2 run` does, for machines without the ros2 CLI.
