@@ -1,0 +1,291 @@
+"""From a run's bag to its time series and summary (DESIGN.md sec. 7).
+
+The time series has one row per control step (the stamps of ``ground_truth/odom``); every
+other topic is joined on the latest sample stamped at or before that step. The figures
+of the summary are computed from ground truth (the bridge's pose, contact forces and
+wheel slip) and the measured joints, never from the suite's own estimates, except the
+odometry drift, which measures the estimator against the truth.
+"""
+
+import csv
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from hylos_bringup import metrics
+from hylos_bringup.bag import read_bag
+from hylos_bringup.scenario import Scenario, reference_trajectory, trajectory_end_time
+
+LEGS = ('fl', 'fr', 'rl', 'rr')
+JOINT_KINDS = ('alpha', 'beta', 'steer', 'wheel')
+POSTURE_NAMES = ('roll', 'pitch', 'z_g', 'e_fl', 'e_fr', 'e_rl', 'e_rr')
+GRAVITY = 9.81
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+def _rpy(q) -> tuple[float, float, float]:
+    """Roll, pitch, yaw of a quaternion for R = Rz(yaw) Ry(pitch) Rx(roll) (eq. 3)."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '') -> list[str]:
+    """Names of the float fields of a message that hold NaN or infinity."""
+    bad = []
+    for name in message.get_fields_and_field_types():
+        value = getattr(message, name)
+        path = f'{prefix}{name}'
+        if hasattr(value, 'get_fields_and_field_types'):
+            bad.extend(_finite_fields(value, allowed_nan, f'{path}.'))
+        elif isinstance(value, float):
+            if not math.isfinite(value) and path not in allowed_nan:
+                bad.append(path)
+        elif hasattr(value, '__len__') and len(value) and not isinstance(value, (str, bytes)):
+            if isinstance(value[0], float) or getattr(value, 'typecode', '') in 'fd':
+                try:
+                    array = np.asarray(value, dtype=float)
+                except (TypeError, ValueError):
+                    continue
+                if not np.all(np.isfinite(array)) and path not in allowed_nan:
+                    bad.append(path)
+            elif hasattr(value[0], 'get_fields_and_field_types'):
+                for item in value:
+                    bad.extend(_finite_fields(item, allowed_nan, f'{path}[].'))
+    return bad
+
+
+def _command_nan_ok(message) -> bool:
+    """joint_commands carries NaN exactly in the unused field (DESIGN.md sec. 4): position
+    of the velocity-controlled joints, velocity of the steering joints."""
+    for k, name in enumerate(message.name):
+        steer = name.endswith('_steer')
+        used = message.position[k] if steer else message.velocity[k]
+        if not math.isfinite(used):
+            return False
+    return True
+
+
+class _Series:
+    def __init__(self):
+        self.t: list[float] = []
+        self.rows: list = []
+
+    def add(self, t: float, row) -> None:
+        self.t.append(t)
+        self.rows.append(row)
+
+    def on(self, base_t: np.ndarray, width: int) -> np.ndarray:
+        """Latest row stamped at or before each base time (NaN before the first)."""
+        out = np.full((len(base_t), width), np.nan)
+        if not self.t:
+            return out
+        order = np.argsort(np.asarray(self.t), kind='stable')
+        t = np.asarray(self.t)[order]
+        rows = np.asarray(self.rows, dtype=float).reshape(len(t), -1)[order]
+        index = np.searchsorted(t, base_t + 1e-9, side='right') - 1
+        valid = index >= 0
+        out[valid] = rows[index[valid]]
+        return out
+
+
+def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
+    """(columns, checks) of a run: time series aligned on the ground-truth stamps, and the
+    per-topic message counts and non-finite values found in every message of the bag."""
+    prefix = namespace.rstrip('/') + '/' if namespace else '/'
+    series = defaultdict(_Series)
+    counts, nan_topics = defaultdict(int), defaultdict(int)
+    for topic, _, _, msg in read_bag(bag_path):
+        counts[topic] += 1
+        name = topic[len(prefix):] if topic.startswith(prefix) else topic
+        if name == 'joint_commands':
+            if not _command_nan_ok(msg) or _finite_fields(msg, {'position', 'velocity'}):
+                nan_topics[topic] += 1
+        elif _finite_fields(msg):
+            nan_topics[topic] += 1
+        if name == 'ground_truth/odom':
+            p, v = msg.pose.pose.position, msg.twist.twist.linear
+            series['gt'].add(_stamp(msg.header), (p.x, p.y, p.z, *_rpy(msg.pose.pose.orientation),
+                                                  v.x, v.y))
+        elif name == 'odom':
+            p = msg.pose.pose.position
+            series['odom'].add(_stamp(msg.header),
+                               (p.x, p.y, p.z, _rpy(msg.pose.pose.orientation)[2]))
+        elif name == 'joint_states':
+            index = {n: k for k, n in enumerate(msg.name)}
+            row = [msg.position[index[f'{leg}_{kind}']] if f'{leg}_{kind}' in index else np.nan
+                   for kind in JOINT_KINDS for leg in LEGS]
+            series['joints'].add(_stamp(msg.header), row)
+        elif name == 'joint_commands':
+            index = {n: k for k, n in enumerate(msg.name)}
+            row = [msg.position[index[f'{leg}_steer']] if f'{leg}_steer' in index else np.nan
+                   for leg in LEGS]
+            series['steer_cmd'].add(_stamp(msg.header), row)
+        elif name.startswith('contact_forces/') and name.split('/')[-1] in LEGS:
+            f = msg.wrench.force
+            series[f'force_{name.split("/")[-1]}'].add(_stamp(msg.header), (f.x, f.y, f.z))
+        elif name == 'ground_truth/wheel_slip':
+            series['slip'].add(_slip_stamp(msg), _slip_values(msg))
+        elif name == 'posture':
+            index = {n: k for k, n in enumerate(msg.name)}
+            series['posture'].add(_stamp(msg.header), [
+                msg.position[index[n]] if n in index else np.nan for n in POSTURE_NAMES])
+        elif name == 'cmd_vel':
+            tw = msg.twist
+            series['cmd_vel'].add(_stamp(msg.header), (tw.linear.x, tw.linear.y, tw.angular.z))
+    if not series['gt'].t:
+        raise ValueError(f'{bag_path}: no ground_truth/odom messages')
+    base_t = np.unique(np.asarray(series['gt'].t))
+    columns = {'t': base_t}
+    gt = series['gt'].on(base_t, 8)
+    for k, key in enumerate(('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'vx', 'vy')):
+        columns[f'gt_{key}'] = gt[:, k]
+    joints = series['joints'].on(base_t, 16)
+    for k, (kind, leg) in enumerate((kind, leg) for kind in JOINT_KINDS for leg in LEGS):
+        columns[f'{kind}_{leg}'] = joints[:, k]
+    steer_cmd = series['steer_cmd'].on(base_t, 4)
+    for k, leg in enumerate(LEGS):
+        columns[f'steer_cmd_{leg}'] = steer_cmd[:, k]
+        force = series[f'force_{leg}'].on(base_t, 3)
+        for j, axis in enumerate('xyz'):
+            columns[f'force_{leg}_{axis}'] = force[:, j]
+    slip = series['slip'].on(base_t, 4)
+    for k, leg in enumerate(LEGS):
+        columns[f'slip_{leg}'] = slip[:, k]
+    odom = series['odom'].on(base_t, 4)
+    for k, key in enumerate(('x', 'y', 'z', 'yaw')):
+        columns[f'odom_{key}'] = odom[:, k]
+    posture = series['posture'].on(base_t, 7)
+    for k, key in enumerate(POSTURE_NAMES):
+        columns[f'est_{key}'] = posture[:, k]
+    cmd = series['cmd_vel'].on(base_t, 3)
+    for k, key in enumerate(('vx', 'vy', 'wz')):
+        columns[f'cmd_{key}'] = cmd[:, k]
+    checks = {'message_counts': dict(sorted(counts.items())),
+              'non_finite_messages': dict(sorted(nan_topics.items()))}
+    return columns, checks
+
+
+def _slip_stamp(msg) -> float:
+    return _stamp(msg.header) if hasattr(msg, 'header') else math.nan
+
+
+def _slip_values(msg) -> list[float]:
+    """Slip speed per wheel (m/s) from the bridge's ``ground_truth/wheel_slip``."""
+    if hasattr(msg, 'name') and hasattr(msg, 'velocity'):  # JointState-like, named per leg
+        index = {n.split('_')[0]: k for k, n in enumerate(msg.name)}
+        values = msg.velocity if len(msg.velocity) else msg.position
+        return [abs(values[index[leg]]) if leg in index else math.nan for leg in LEGS]
+    data = list(getattr(msg, 'data', []))
+    return [abs(v) for v in data[:4]] + [math.nan] * (4 - len(data[:4]))
+
+
+def add_derived_columns(columns: dict, scenario: Scenario) -> dict:
+    """Reference, desired attitude, vertical loads and force norms, from the raw columns."""
+    t = columns['t']
+    reference = reference_trajectory(scenario)
+    ref = reference.position_at(t)
+    columns['ref_x'], columns['ref_y'] = ref[:, 0], ref[:, 1]
+    columns['ref_yaw'] = np.interp(t, reference.t, reference.yaw)
+    columns['desired_roll'] = np.zeros_like(t)
+    columns['desired_pitch'] = desired_pitch(scenario, columns['gt_yaw'])
+    forces = np.stack([np.column_stack([columns[f'force_{leg}_{a}'] for a in 'xyz'])
+                       for leg in LEGS], axis=1)
+    loads = metrics.vertical_loads(forces, columns['gt_roll'], columns['gt_pitch'])
+    for k, leg in enumerate(LEGS):
+        columns[f'load_{leg}'] = loads[:, k]
+        columns[f'force_norm_{leg}'] = np.linalg.norm(forces[:, k], axis=1)
+    return columns
+
+
+def desired_pitch(scenario: Scenario, yaw: np.ndarray) -> np.ndarray:
+    """Pitch the posture mode asks for, from the true terrain: zero, except in ``slope``
+    mode on a slope terrain, where the platform's x axis lies in the slope plane."""
+    if scenario.posture_mode == 'slope' and scenario.terrain.kind == 'slope':
+        options = scenario.terrain.options
+        return metrics.slope_pitch(float(options.get('angle', 0.2)),
+                                   float(options.get('direction', 0.0)), yaw)
+    return np.zeros_like(np.asarray(yaw, dtype=float))
+
+
+def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor: float,
+              stability=None) -> dict:
+    """The figures of DESIGN.md sec. 7 (angles in degrees, lengths in metres)."""
+    t = columns['t']
+    settle = scenario.metrics.settle_time
+    roll_max, roll_rms = metrics.attitude_errors(t, columns['gt_roll'], columns['desired_roll'],
+                                                 settle)
+    pitch_max, pitch_rms = metrics.attitude_errors(t, columns['gt_pitch'],
+                                                   columns['desired_pitch'], settle)
+    reference = reference_trajectory(scenario)
+    path = np.column_stack((reference.x, reference.y))
+    position = np.column_stack((columns['gt_x'], columns['gt_y']))
+    final_ref = reference.position_at(np.array([t[-1]]))[0]
+    window = t >= settle
+    loads = np.column_stack([columns[f'load_{leg}'] for leg in LEGS])[window]
+    norms = np.column_stack([columns[f'force_norm_{leg}'] for leg in LEGS])
+    slips = np.column_stack([columns[f'slip_{leg}'] for leg in LEGS])
+    in_contact = norms >= scenario.metrics.contact_force
+    summary = {
+        'scenario': scenario.name,
+        'terrain': scenario.terrain.kind,
+        'posture_mode': scenario.posture_mode,
+        'trajectory_controller': scenario.trajectory.controller,
+        'speed_mps': scenario.trajectory.speed,
+        'seed': scenario.seed,
+        'duration_s': float(t[-1] - t[0]),
+        'samples': int(len(t)),
+        'roll_error_max_deg': roll_max, 'roll_error_rms_deg': roll_rms,
+        'pitch_error_max_deg': pitch_max, 'pitch_error_rms_deg': pitch_rms,
+        'roll_abs_max_deg': float(np.degrees(np.max(np.abs(columns['gt_roll'])))),
+        'pitch_abs_max_deg': float(np.degrees(np.max(np.abs(columns['gt_pitch'])))),
+        'tipped_over': metrics.tipped_over(columns['gt_roll'], columns['gt_pitch'],
+                                           scenario.metrics.tip_angle),
+    }
+    if stability is not None:
+        summary['stability_margin_min_deg'] = float(np.degrees(np.nanmin(stability)))
+    summary.update(metrics.load_spread(loads))
+    summary.update(metrics.lift_off(t[window], norms[window], scenario.metrics.contact_force))
+    finite_slip = np.isfinite(slips)
+    summary.update(metrics.slip_figures(np.where(finite_slip, slips, 0.0),
+                                        in_contact & finite_slip))
+    summary.update(metrics.path_errors(t, position, path, final_ref,
+                                       start_time=scenario.trajectory.start_time))
+    summary['final_heading_error_deg'] = float(np.degrees(
+        math.remainder(columns['gt_yaw'][-1] - reference.yaw[-1], 2 * math.pi)))
+    summary['trajectory_end_time_s'] = trajectory_end_time(scenario.trajectory)
+    odom_ok = np.all(np.isfinite([columns['odom_x'], columns['odom_y']]), axis=0)
+    if np.count_nonzero(odom_ok) >= 2:
+        summary.update(metrics.odometry_drift(
+            position[odom_ok], columns['gt_yaw'][odom_ok],
+            np.column_stack((columns['odom_x'], columns['odom_y']))[odom_ok],
+            columns['odom_yaw'][odom_ok]))
+    summary['real_time_factor'] = float(real_time_factor)
+    summary['non_finite_messages'] = int(sum(checks['non_finite_messages'].values()))
+    summary['non_finite_topics'] = sorted(checks['non_finite_messages'])
+    summary['message_counts'] = checks['message_counts']
+    return summary
+
+
+def write_timeseries(columns: dict, path: str | Path) -> None:
+    names = list(columns)
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(names)
+        for row in zip(*(columns[n] for n in names), strict=True):
+            writer.writerow(f'{v:.6g}' for v in row)
+
+
+def read_timeseries(path: str | Path) -> dict:
+    with open(path, newline='', encoding='utf-8') as stream:
+        reader = csv.reader(stream)
+        names = next(reader)
+        rows = np.array([[float(v) for v in row] for row in reader]).reshape(-1, len(names))
+    return {name: rows[:, k] for k, name in enumerate(names)}

@@ -1,0 +1,118 @@
+"""MCAP bags of ROS 2 serialized messages that ``ros2 bag`` and Foxglove open.
+
+The writer stores messages exactly as they travelled (CDR bytes from raw subscriptions),
+with the ``ros2`` profile: schema encoding ``ros2msg`` with the complete definition,
+message encoding ``cdr`` and the ``offered_qos_profiles`` channel metadata rosbag2 reads.
+Log and publish times are simulated time in nanoseconds, so the bag replays the run.
+"""
+
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from hylos_bringup.messages import full_definition, message_class, split_type_name
+
+# rosbag2 (Jazzy) QoS profile of a reliable, volatile, keep-last-10 publisher.
+_QOS_TEMPLATE = """- history: 1
+  depth: 10
+  reliability: 1
+  durability: {durability}
+  deadline:
+    sec: 9223372036
+    nsec: 854775807
+  lifespan:
+    sec: 9223372036
+    nsec: 854775807
+  liveliness: 1
+  liveliness_lease_duration:
+    sec: 9223372036
+    nsec: 854775807
+  avoid_ros_namespace_conventions: false
+"""
+
+
+def offered_qos_profiles(transient_local: bool = False) -> str:
+    return _QOS_TEMPLATE.format(durability=1 if transient_local else 2)
+
+
+def canonical_type(type_name: str) -> str:
+    package, name = split_type_name(type_name)
+    return f'{package}/msg/{name}'
+
+
+class BagWriter:
+    """Append raw CDR messages to an MCAP file; channels are created on first use."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._stream = open(self.path, 'wb')
+        self._writer = Writer(self._stream, compression=CompressionType.ZSTD)
+        self._writer.start(profile='ros2', library='hylos_bringup')
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
+        self.message_count = 0
+
+    def add_channel(self, topic: str, type_name: str, transient_local: bool = False) -> int:
+        if topic in self._channels:
+            return self._channels[topic]
+        type_name = canonical_type(type_name)
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(
+                name=type_name, encoding='ros2msg',
+                data=full_definition(type_name).encode('utf-8'))
+        self._channels[topic] = self._writer.register_channel(
+            topic=topic, message_encoding='cdr', schema_id=self._schemas[type_name],
+            metadata={'offered_qos_profiles': offered_qos_profiles(transient_local)})
+        self._sequence[topic] = 0
+        return self._channels[topic]
+
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """Write one message of a topic registered with :meth:`add_channel`."""
+        self._sequence[topic] += 1
+        self._writer.add_message(channel_id=self._channels[topic], log_time=int(log_time_ns),
+                                 data=bytes(data), publish_time=int(log_time_ns),
+                                 sequence=self._sequence[topic])
+        self.message_count += 1
+
+    def close(self) -> None:
+        if not self._stream.closed:
+            self._writer.finish()
+            self._stream.close()
+
+    def __enter__(self) -> 'BagWriter':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_bag(path: str | Path, topics: Iterable[str] | None = None
+             ) -> Iterator[tuple[str, str, int, object]]:
+    """(topic, type name, log time ns, deserialized message) in log-time order."""
+    from rclpy.serialization import deserialize_message
+    wanted = None if topics is None else set(topics)
+    classes = {}
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream)
+        for schema, channel, message in reader.iter_messages(
+                topics=None if wanted is None else sorted(wanted), log_time_order=True):
+            if schema.name not in classes:
+                classes[schema.name] = message_class(schema.name)
+            yield (channel.topic, schema.name, message.log_time,
+                   deserialize_message(message.data, classes[schema.name]))
+
+
+def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
+    """topic -> (type name, message count), from the bag's summary."""
+    with open(path, 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    if summary is None or summary.statistics is None:
+        return {}
+    counts = summary.statistics.channel_message_counts
+    return {channel.topic: (summary.schemas[channel.schema_id].name,
+                            counts.get(channel_id, 0))
+            for channel_id, channel in summary.channels.items()}

@@ -1,0 +1,146 @@
+"""Figures of a run, from ground truth (DESIGN.md sec. 7): pure numpy on time series.
+
+Every function takes arrays sampled at the control steps (time ``t`` in sim seconds) and
+returns plain floats, so the summary is JSON and two runs compare exactly. Angles in the
+summary are in degrees (the paper's unit), distances in metres.
+"""
+
+import math
+
+import numpy as np
+
+
+def attitude_errors(t: np.ndarray, actual: np.ndarray, desired: np.ndarray,
+                    settle_time: float = 0.0) -> tuple[float, float]:
+    """(max |error|, RMS error) in degrees of one attitude angle over t >= settle_time."""
+    t, actual, desired = (np.asarray(a, dtype=float) for a in (t, actual, desired))
+    window = t >= settle_time
+    if not np.any(window):
+        raise ValueError(f'no sample after settle_time = {settle_time} s')
+    error = np.degrees(actual[window] - desired[window])
+    return float(np.max(np.abs(error))), float(np.sqrt(np.mean(error**2)))
+
+
+def cross_track_errors(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Distance of each point (n, 2) to the planned polyline path (m, 2)."""
+    points, path = np.asarray(points, dtype=float), np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 1:
+        raise ValueError(f'path: expected (m, 2) with m >= 1, got {path.shape}')
+    # Drop repeated samples (the path holds still before its start and after its end).
+    keep = np.concatenate(([True], np.any(np.diff(path, axis=0) != 0.0, axis=1)))
+    path = path[keep]
+    if len(path) == 1:
+        return np.linalg.norm(points - path[0], axis=1)
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    rel = points[:, None, :] - a[None, :, :]
+    u = np.clip(np.einsum('nkj,kj->nk', rel, ab) / np.einsum('kj,kj->k', ab, ab), 0.0, 1.0)
+    nearest = a[None] + u[..., None] * ab[None]
+    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1)
+
+
+def path_errors(t: np.ndarray, position: np.ndarray, path: np.ndarray,
+                final_reference: np.ndarray, start_time: float = 0.0) -> dict:
+    """Max and RMS cross-track error (from ``start_time``) and final position error (m)."""
+    t, position = np.asarray(t, dtype=float), np.asarray(position, dtype=float)
+    window = t >= start_time
+    if not np.any(window):
+        window = np.ones_like(t, dtype=bool)
+    cross = cross_track_errors(position[window], path)
+    return {
+        'cross_track_max_m': float(np.max(cross)),
+        'cross_track_rms_m': float(np.sqrt(np.mean(cross**2))),
+        'final_position_error_m': float(np.linalg.norm(position[-1] - final_reference)),
+    }
+
+
+def vertical_loads(forces_base: np.ndarray, roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """(n, 4) vertical (world z) component of each wheel's contact force, given in base_link.
+
+    Yaw does not change a vertical component, so only roll and pitch (eq. 3) are needed.
+    """
+    forces_base = np.asarray(forces_base, dtype=float)
+    cr, sr = np.cos(roll)[:, None], np.sin(roll)[:, None]
+    cp, sp = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
+    fx, fy, fz = forces_base[..., 0], forces_base[..., 1], forces_base[..., 2]
+    # Third row of Ry(pitch) Rx(roll): (-sp, cp sr, cp cr).
+    return -sp * fx + cp * sr * fy + cp * cr * fz
+
+
+def load_spread(loads: np.ndarray) -> dict:
+    """Spread of the time-averaged vertical loads (n, 4) of the four wheels.
+
+    ``load_spread`` = (max - min)/mean of the mean loads; ``load_max_deviation`` =
+    max |mean_i - mean|/mean, the figure the ``within 10 % of their mean`` criterion reads.
+    """
+    mean_loads = np.mean(np.asarray(loads, dtype=float), axis=0)
+    mean = float(np.mean(mean_loads))
+    if mean <= 0.0:
+        return {'mean_loads_n': mean_loads.tolist(), 'load_spread': math.inf,
+                'load_max_deviation': math.inf}
+    return {
+        'mean_loads_n': [float(v) for v in mean_loads],
+        'load_spread': float((np.max(mean_loads) - np.min(mean_loads)) / mean),
+        'load_max_deviation': float(np.max(np.abs(mean_loads - mean)) / mean),
+    }
+
+
+def longest_run(t: np.ndarray, flags: np.ndarray) -> float:
+    """Longest time (s) a boolean series stays true, counting one period per sample."""
+    t, flags = np.asarray(t, dtype=float), np.asarray(flags, dtype=bool)
+    if len(t) < 2 or not np.any(flags):
+        return 0.0
+    period = float(np.median(np.diff(t)))
+    best, start = 0.0, None
+    for k, flag in enumerate(flags):
+        if flag and start is None:
+            start = k
+        if start is not None and (not flag or k == len(flags) - 1):
+            end = k if flag else k - 1
+            best = max(best, float(t[end] - t[start]) + period)
+            start = None
+    return best
+
+
+def lift_off(t: np.ndarray, force_norms: np.ndarray, threshold: float) -> dict:
+    """Per wheel, the longest time its contact force stayed below ``threshold`` N."""
+    force_norms = np.asarray(force_norms, dtype=float)
+    longest = [longest_run(t, force_norms[:, i] < threshold) for i in range(4)]
+    return {'lift_off_longest_s': [float(v) for v in longest],
+            'lift_off_max_s': float(max(longest))}
+
+
+def tipped_over(roll: np.ndarray, pitch: np.ndarray, tip_angle: float) -> bool:
+    return bool(np.max(np.abs(roll)) > tip_angle or np.max(np.abs(pitch)) > tip_angle)
+
+
+def odometry_drift(gt_xy: np.ndarray, gt_yaw: np.ndarray, odom_xy: np.ndarray,
+                   odom_yaw: np.ndarray) -> dict:
+    """Final position error of the kinematic odometry, with the odometry's start pose
+    aligned on the true start pose (the estimator may start at the origin)."""
+    gt_xy, odom_xy = np.asarray(gt_xy, dtype=float), np.asarray(odom_xy, dtype=float)
+    turn = gt_yaw[0] - odom_yaw[0]
+    c, s = math.cos(turn), math.sin(turn)
+    rel = odom_xy - odom_xy[0]
+    aligned = gt_xy[0] + rel @ np.array([[c, s], [-s, c]])
+    drift = float(np.linalg.norm(aligned[-1] - gt_xy[-1]))
+    travelled = float(np.sum(np.linalg.norm(np.diff(gt_xy, axis=0), axis=1)))
+    return {'odometry_drift_m': drift,
+            'odometry_drift_percent': 100.0 * drift / travelled if travelled > 0.01 else 0.0,
+            'distance_travelled_m': travelled}
+
+
+def slip_figures(slip: np.ndarray, in_contact: np.ndarray) -> dict:
+    """Max and RMS wheel slip speed (m/s) over the wheels in contact."""
+    slip = np.abs(np.asarray(slip, dtype=float))
+    values = slip[np.asarray(in_contact, dtype=bool)]
+    if values.size == 0:
+        return {'wheel_slip_max_mps': 0.0, 'wheel_slip_rms_mps': 0.0}
+    return {'wheel_slip_max_mps': float(np.max(values)),
+            'wheel_slip_rms_mps': float(np.sqrt(np.mean(values**2)))}
+
+
+def slope_pitch(eta: float, uphill_direction: float, yaw: np.ndarray) -> np.ndarray:
+    """Pitch of a zero-roll platform whose x axis lies in the slope plane (ROS sign:
+    nose-down positive, so climbing is negative): tan(pitch) = -tan(eta) cos(yaw - uphill)."""
+    return -np.arctan(math.tan(eta) * np.cos(np.asarray(yaw, dtype=float) - uphill_direction))

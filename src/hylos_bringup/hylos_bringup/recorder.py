@@ -1,0 +1,79 @@
+"""Record every topic of a ROS graph to an MCAP bag, as ``ros2 bag record -a`` would.
+
+Raw subscriptions hand over the serialized CDR bytes, which go to the bag untouched; only
+``clock`` is deserialized, to stamp the bag in simulated time and drive the run. Topics
+appear while the run starts, so the graph is polled and new topics are subscribed.
+"""
+
+from collections.abc import Callable
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+
+from hylos_bringup.bag import BagWriter
+from hylos_bringup.messages import message_class
+
+# A deep reader queue: in lock-step the bridge never waits for the recorder, so the
+# recorder must absorb bursts without losing samples.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_TOPICS = ('robot_description',)
+
+
+class TopicRecorder:
+    """Subscribes ``node`` to every topic it can decode and writes each message to ``bag``.
+
+    ``on_clock(t_ns)`` is called with each simulated time received on ``clock``.
+    """
+
+    def __init__(self, node: Node, bag: BagWriter,
+                 on_clock: Callable[[int], None] | None = None):
+        self.node = node
+        self.bag = bag
+        self.on_clock = on_clock
+        self.now_ns = 0
+        self.counts: dict[str, int] = {}
+        self._subscriptions = {}
+        self.skipped: dict[str, str] = {}
+
+    def subscribe(self, topic: str, type_name: str) -> bool:
+        """Record ``topic`` (absolute or relative to the node's namespace)."""
+        name = self.node.resolve_topic_name(topic)
+        if name in self._subscriptions or name in self.skipped:
+            return False
+        try:
+            cls = message_class(type_name)
+            self.bag.add_channel(name, type_name,
+                                 transient_local=name.rsplit('/', 1)[-1] in LATCHED_TOPICS)
+        except (ValueError, FileNotFoundError) as error:
+            self.skipped[name] = str(error)
+            return False
+        qos = LATCHED_QOS if name.rsplit('/', 1)[-1] in LATCHED_TOPICS else RECORD_QOS
+        is_clock = name.rsplit('/', 1)[-1] == 'clock' and type_name.endswith('Clock')
+        self.counts[name] = 0
+        self._subscriptions[name] = self.node.create_subscription(
+            cls, name, lambda data, n=name, c=is_clock: self._record(n, data, c), qos, raw=True)
+        return True
+
+    def discover(self) -> list[str]:
+        """Subscribe to every topic of the graph not yet recorded; returns the new ones."""
+        added = []
+        for name, types in self.node.get_topic_names_and_types():
+            if types and self.subscribe(name, types[0]):
+                added.append(name)
+        return added
+
+    def _record(self, name: str, data: bytes, is_clock: bool) -> None:
+        if is_clock:
+            clock = deserialize_message(data, Clock).clock
+            self.now_ns = max(self.now_ns, clock.sec * 1_000_000_000 + clock.nanosec)
+        self.bag.write(name, data, self.now_ns)
+        self.counts[name] += 1
+        if is_clock and self.on_clock is not None:
+            self.on_clock(self.now_ns)

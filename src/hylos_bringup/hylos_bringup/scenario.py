@@ -1,0 +1,325 @@
+"""Scenario files: terrain, start pose, trajectory, posture mode and duration (DESIGN.md sec. 7).
+
+A scenario is a YAML file in ``config/scenarios/`` (or any path). Loading validates every
+field and raises ``ValueError`` naming the offending key, so a typo never starts a run.
+:func:`node_parameters` turns a scenario into the ``-p name:=value`` overrides of each
+node on top of hylos.yaml; :func:`reference_trajectory` samples the planned path.
+"""
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'heightmap')
+SHAPES = ('straight', 's_curve', 'none')
+POSTURE_MODES = ('nominal', 'slope', 'off', 'commanded')
+TRAJECTORY_MODES = ('open_loop', 'closed_loop')
+NODES = ('sim_bridge', 'state_estimator', 'posture_controller', 'trajectory_controller',
+         'inverse_velocity_solver')
+_TOP_KEYS = {'description', 'duration', 'seed', 'terrain', 'start', 'trajectory', 'posture',
+             'metrics', 'parameters'}
+
+
+def scenario_dir() -> Path:
+    """config/scenarios in the source tree, else in the installed share folder."""
+    source = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
+    if source.is_dir():
+        return source
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory('hylos_bringup')) / 'config' / 'scenarios'
+
+
+def available_scenarios() -> list[str]:
+    return sorted(path.stem for path in scenario_dir().glob('*.yaml'))
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """Ground the bridge builds. ``options`` are passed to the bridge as ``terrain.<key>``."""
+
+    kind: str = 'flat'
+    file: str = ''
+    cell_size: float = 0.02
+    height_scale: float = 1.0
+    options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Planned horizontal motion: a shape of ``length`` metres run at ``speed`` m/s.
+
+    ``straight`` runs along the start heading; ``s_curve`` is one period of a sine of
+    ``amplitude`` metres across it over ``length`` metres along it (the heading follows the
+    tangent), like the curved path of the paper's Fig. 17-18; ``none`` stands still.
+    The motion starts at ``start_time`` (sim seconds) and ramps the speed over ``ramp``.
+    """
+
+    shape: str = 'straight'
+    length: float = 1.0
+    speed: float = 0.08
+    amplitude: float = 0.0
+    start_time: float = 1.0
+    ramp: float = 0.5
+    controller: str = 'open_loop'
+    sample_period: float = 0.1
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """How the run is judged: errors count from ``settle_time``; tipped over beyond
+    ``tip_angle`` (rad) of roll or pitch; a wheel is lifted below ``contact_force`` N."""
+
+    settle_time: float = 0.0
+    tip_angle: float = math.radians(45.0)
+    contact_force: float = 1.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str = ''
+    duration: float = 30.0
+    seed: int = 0
+    terrain: Terrain = field(default_factory=Terrain)
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    posture_mode: str = 'nominal'
+    metrics: Metrics = field(default_factory=Metrics)
+    parameters: dict = field(default_factory=dict)
+    gui: bool = False
+
+    def with_overrides(self, *, posture_control=None, trajectory=None, terrain_file=None,
+                       cell_size=None, height_scale=None, speed=None, duration=None,
+                       seed=None, gui=None) -> 'Scenario':
+        """The scenario with the run_scenario command-line options applied."""
+        terrain, traj, changes = self.terrain, self.trajectory, {}
+        if terrain_file is not None:
+            terrain = replace(terrain, kind='heightmap', file=str(terrain_file))
+        if cell_size is not None:
+            terrain = replace(terrain, cell_size=_positive(cell_size, 'cell_size'))
+        if height_scale is not None:
+            terrain = replace(terrain, height_scale=_positive(height_scale, 'height_scale'))
+        if trajectory is not None:
+            traj = replace(traj, controller=_choice(trajectory, TRAJECTORY_MODES, 'trajectory'))
+        if speed is not None:
+            traj = replace(traj, speed=_positive(speed, 'speed'))
+        if posture_control is not None:
+            changes['posture_mode'] = _choice(posture_control, POSTURE_MODES, 'posture_control')
+        if duration is not None:
+            changes['duration'] = _positive(duration, 'duration')
+        if seed is not None:
+            changes['seed'] = int(seed)
+        if gui is not None:
+            changes['gui'] = bool(gui)
+        return replace(self, terrain=terrain, trajectory=traj, **changes)
+
+
+def _positive(value, key: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{key}: expected a number, got {value!r}') from None
+    if not math.isfinite(number) or number <= 0.0:
+        raise ValueError(f'{key}: must be positive and finite, got {value!r}')
+    return number
+
+
+def _number(value, key: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{key}: expected a number, got {value!r}') from None
+    if not math.isfinite(number):
+        raise ValueError(f'{key}: must be finite, got {value!r}')
+    return number
+
+
+def _choice(value, choices, key: str) -> str:
+    if value not in choices:
+        raise ValueError(f'{key}: {value!r} is not one of {", ".join(choices)}')
+    return value
+
+
+def _mapping(value, key: str, allowed: set[str] | None = None) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ValueError(f'{key}: expected a mapping, got {value!r}')
+    if allowed is not None:
+        unknown = sorted(set(value) - allowed)
+        if unknown:
+            raise ValueError(f'{key}: unknown keys {", ".join(unknown)}')
+    return value
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """A scenario name from config/scenarios, or a path to a YAML file."""
+    path = Path(name_or_path)
+    if path.suffix in ('.yaml', '.yml') or path.parent != Path('.'):
+        if not path.is_file():
+            raise ValueError(f'scenario file {name_or_path} does not exist')
+        return path
+    candidate = scenario_dir() / f'{name_or_path}.yaml'
+    if not candidate.is_file():
+        raise ValueError(f'unknown scenario {name_or_path!r} (available: '
+                         f'{", ".join(available_scenarios())})')
+    return candidate
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    path = resolve_scenario_path(name_or_path)
+    try:
+        document = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except yaml.YAMLError as error:
+        raise ValueError(f'{path}: not valid YAML ({error})') from None
+    return scenario_from_dict(path.stem, document, base=path.parent)
+
+
+def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenario:
+    document = _mapping(document, name, _TOP_KEYS)
+    terrain_doc = dict(_mapping(document.get('terrain'), 'terrain'))
+    kind = _choice(terrain_doc.pop('type', 'flat'), TERRAINS, 'terrain.type')
+    terrain_file = str(terrain_doc.pop('file', ''))
+    if terrain_file and base is not None and not Path(terrain_file).is_absolute():
+        terrain_file = str(base / terrain_file)
+    if kind == 'heightmap' and not terrain_file:
+        raise ValueError('terrain.file: a heightmap terrain needs a file')
+    terrain = Terrain(
+        kind=kind, file=terrain_file,
+        cell_size=_positive(terrain_doc.pop('cell_size', 0.02), 'terrain.cell_size'),
+        height_scale=_positive(terrain_doc.pop('height_scale', 1.0), 'terrain.height_scale'),
+        options=terrain_doc)
+    start_doc = _mapping(document.get('start'), 'start', {'x', 'y', 'yaw'})
+    start = tuple(_number(start_doc.get(key, 0.0), f'start.{key}') for key in ('x', 'y', 'yaw'))
+    traj_doc = _mapping(document.get('trajectory'), 'trajectory', set(Trajectory.__annotations__))
+    defaults = Trajectory()
+    trajectory = Trajectory(
+        shape=_choice(traj_doc.get('shape', defaults.shape), SHAPES, 'trajectory.shape'),
+        length=_number(traj_doc.get('length', defaults.length), 'trajectory.length'),
+        speed=_positive(traj_doc.get('speed', defaults.speed), 'trajectory.speed'),
+        amplitude=_number(traj_doc.get('amplitude', defaults.amplitude), 'trajectory.amplitude'),
+        start_time=_number(traj_doc.get('start_time', defaults.start_time),
+                           'trajectory.start_time'),
+        ramp=_number(traj_doc.get('ramp', defaults.ramp), 'trajectory.ramp'),
+        controller=_choice(traj_doc.get('controller', defaults.controller), TRAJECTORY_MODES,
+                           'trajectory.controller'),
+        sample_period=_positive(traj_doc.get('sample_period', defaults.sample_period),
+                                'trajectory.sample_period'))
+    if trajectory.shape != 'none' and trajectory.length <= 0.0:
+        raise ValueError('trajectory.length: must be positive')
+    if trajectory.ramp < 0.0 or trajectory.start_time < 0.0:
+        raise ValueError('trajectory.ramp, trajectory.start_time: must not be negative')
+    posture_doc = _mapping(document.get('posture'), 'posture', {'mode'})
+    metrics_doc = _mapping(document.get('metrics'), 'metrics', {'settle_time', 'tip_angle_deg',
+                                                                'contact_force'})
+    metrics = Metrics(
+        settle_time=_number(metrics_doc.get('settle_time', 0.0), 'metrics.settle_time'),
+        tip_angle=math.radians(_positive(metrics_doc.get('tip_angle_deg', 45.0),
+                                         'metrics.tip_angle_deg')),
+        contact_force=_positive(metrics_doc.get('contact_force', 1.0), 'metrics.contact_force'))
+    parameters = _mapping(document.get('parameters'), 'parameters', set(NODES))
+    for node, values in parameters.items():
+        _mapping(values, f'parameters.{node}')
+    seed = document.get('seed', 0)
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f'seed: expected a non-negative integer, got {seed!r}')
+    return Scenario(
+        name=name, description=str(document.get('description', '')).strip(),
+        duration=_positive(document.get('duration', 30.0), 'duration'), seed=seed,
+        terrain=terrain, start=start, trajectory=trajectory,
+        posture_mode=_choice(posture_doc.get('mode', 'nominal'), POSTURE_MODES, 'posture.mode'),
+        metrics=metrics, parameters={k: dict(v) for k, v in parameters.items()})
+
+
+# --- the planned path -------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ReferenceTrajectory:
+    """Samples of the planned motion in odom: time t (s), x, y (m), yaw (rad)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+
+    def position_at(self, time: np.ndarray) -> np.ndarray:
+        """(n, 2) planned position at the given times (held before start and after end)."""
+        return np.column_stack((np.interp(time, self.t, self.x), np.interp(time, self.t, self.y)))
+
+
+def _arc_length(trajectory: Trajectory, t: np.ndarray) -> np.ndarray:
+    """Distance along the path at time t: speed ramps up over ``ramp``, cruises, ramps down."""
+    v, ramp, total = trajectory.speed, trajectory.ramp, trajectory.length
+    if ramp > 0.0 and v * ramp > total:
+        ramp = total / v  # too short to cruise: triangular profile
+    cruise = (total - v * ramp) / v
+    tau = np.clip(t - trajectory.start_time, 0.0, None)
+    up = np.where(tau < ramp, 0.5 * v * tau**2 / max(ramp, 1e-12),
+                  0.5 * v * ramp + v * (tau - ramp))
+    down_start = ramp + cruise
+    tail = np.clip(tau - down_start, 0.0, ramp)
+    decel = v * tail - 0.5 * v * tail**2 / max(ramp, 1e-12)
+    s = np.where(tau <= down_start, up, 0.5 * v * ramp + v * cruise + decel)
+    return np.minimum(s, total)
+
+
+def _arc_table(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """(shape parameter, arc length) on a dense grid: along an s_curve the speed is along
+    the curve, not along its axis."""
+    dense = np.linspace(0.0, max(trajectory.length, 1e-9), 2001)
+    along, across = _shape(trajectory, dense)
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(along), np.diff(across)))))
+    return dense, arc
+
+
+def trajectory_end_time(trajectory: Trajectory) -> float:
+    """Sim time at which the planned motion stops."""
+    if trajectory.shape == 'none':
+        return trajectory.start_time
+    total = _arc_table(trajectory)[1][-1]
+    ramp = min(trajectory.ramp, total / trajectory.speed)
+    return trajectory.start_time + total / trajectory.speed + ramp
+
+
+def _shape(trajectory: Trajectory, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Path-frame (along, across) coordinates at distance-like parameter s."""
+    if trajectory.shape == 'straight':
+        return s, np.zeros_like(s)
+    if trajectory.shape == 's_curve':
+        return s, trajectory.amplitude * np.sin(2.0 * math.pi * s / trajectory.length)
+    return np.zeros_like(s), np.zeros_like(s)
+
+
+def reference_trajectory(scenario: Scenario) -> ReferenceTrajectory:
+    """The planned path sampled every ``sample_period`` s from t = 0 to its end."""
+    traj = scenario.trajectory
+    end = trajectory_end_time(traj)
+    t = np.arange(0.0, end + 0.5 * traj.sample_period, traj.sample_period)
+    t[-1] = end
+    dense, arc = _arc_table(traj)
+    curve = replace(traj, length=float(arc[-1]))
+    s = _arc_length(curve, t) if traj.shape != 'none' else np.zeros_like(t)
+    param = np.interp(s, arc, dense)
+    along, across = _shape(traj, param)
+    if traj.shape == 's_curve':
+        slope = trajectory_slope(traj, param)
+        heading = np.arctan(slope)
+    else:
+        heading = np.zeros_like(t)
+    x0, y0, yaw0 = scenario.start
+    c, si = math.cos(yaw0), math.sin(yaw0)
+    return ReferenceTrajectory(t=t, x=x0 + c * along - si * across,
+                               y=y0 + si * along + c * across, yaw=yaw0 + heading)
+
+
+def trajectory_slope(trajectory: Trajectory, param: np.ndarray) -> np.ndarray:
+    """d(across)/d(along) of the s_curve."""
+    k = 2.0 * math.pi / trajectory.length
+    return trajectory.amplitude * k * np.cos(k * param)
+
+
+def path_length(reference: ReferenceTrajectory) -> float:
+    return float(np.sum(np.hypot(np.diff(reference.x), np.diff(reference.y))))
