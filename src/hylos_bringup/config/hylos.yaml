@@ -33,3 +33,45 @@
       leg_effort: 40.0
       wheel_effort: 6.0
       steer_effort: 6.0
+
+# --- control nodes (hylos_posture.nodes, docs/nodes.md) ---------------------------------
+# Time-outs are in stamp time (sim time with use_sim_time). Every value below is the
+# node's default, listed so that a scenario can override it in one place.
+state_estimator:
+  ros__parameters:
+    use_contact_forces: true          # pair each joint_states with the 4 contact forces
+    sync_tolerance: 0.0               # s; 0 = the lock-step pipeline's identical stamps
+    posture_rate_time_constant: 0.03  # s, low-pass of the pi_dot estimate
+    contact_force_threshold: 3.0      # N along the normal; below it a wheel is lifted
+    max_step: 0.5                     # s; a longer stamp gap restarts pi_dot and odometry
+    odom_frame: odom
+    base_frame: base_link
+posture_controller:
+  ros__parameters:
+    mode: nominal                     # nominal | slope | commanded | off
+    gains: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # K_pi (1/s): roll pitch z_g e_fl..e_rr
+    rate_limits: [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
+    z_g: 0.26                         # m, desired ground clearance (nominal and slope)
+    half_wheelbase: 0.31              # m, e_n / 2 (nominal and slope)
+trajectory_controller:
+  ros__parameters:
+    mode: closed_loop                 # open_loop (the paper's) | closed_loop
+    gains: [1.0, 2.0, 2.0]            # 1/s on along-track, cross-track, heading errors
+    max_linear_speed: 0.5             # m/s
+    max_yaw_rate: 1.0                 # rad/s
+    constant_velocity: [0.0, 0.0, 0.0]  # vx, vy (m/s), yaw rate (rad/s) without a path
+    path_speed: 0.1                   # m/s, times a path whose pose stamps are all zero
+    path_yaw_rate: 0.3                # rad/s, idem for its turns
+    odom_frame: odom
+inverse_velocity_solver:
+  ros__parameters:
+    cmd_vel_timeout: 0.5              # s; older cmd_vel: horizontal motion stops
+    posture_rate_timeout: 0.1         # s behind the newest joint_states: full stop
+    sensor_timeout: 0.1               # s of node clock without joint_states: full stop
+    watchdog_period: 0.01             # s, sensor time-out check
+    damping: 0.01                     # m, max damping of a singular leg block of J~
+    hold_speed: 0.0001                # m/s, below it the steering is held
+    exact_model: true                 # false: the printed paper (eq. 8-9), to compare
+    contact_force_gain: 0.0005        # K_f of eq. 37 (m/s per N); 0 disables s_n
+    max_normal_speed: 0.02            # m/s, clip of s_n
+    controller_commands: true         # also the ros2_control style */commands topics
