@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'run_scenario = hylos_bringup.run_scenario:main',
             'compare = hylos_bringup.compare:main',
+            'publish_path = hylos_bringup.publish_path:main',
         ],
     },
 )

@@ -215,6 +215,49 @@ def desired_pitch(scenario: Scenario, yaw: np.ndarray) -> np.ndarray:
     return np.zeros_like(np.asarray(yaw, dtype=float))
 
 
+def stability_margins(columns: dict, contact_force: float, max_evaluations: int = 2000
+                      ) -> np.ndarray:
+    """Force-angle stability margin (rad, Papadopoulos and Rey 2000) at each step, from the
+    true roll and pitch and the measured joints: contact points of the direct kinematic
+    model, whole-robot centre of mass, gravity as the net force; the support polygon holds
+    the wheels in contact only (fewer than three: margin 0). Evaluated on at most
+    ``max_evaluations`` evenly spread steps and held in between."""
+    from hylos_posture.model.geometry import load_default_geometry
+    from hylos_posture.model.posture import direct_kinematics
+    from hylos_posture.model.rotations import rotation_matrix
+    from hylos_posture.model.stability import force_angle_margin
+    from hylos_posture.model.statics import centre_of_mass
+
+    geometry = load_default_geometry()
+    n = len(columns['t'])
+    stride = max(1, math.ceil(n / max_evaluations))
+    margins = np.full(n, np.nan)
+    joints = {kind: np.column_stack([columns[f'{kind}_{leg}'] for leg in LEGS])
+              for kind in ('alpha', 'beta', 'steer')}
+    norms = np.column_stack([np.linalg.norm(np.column_stack(
+        [columns[f'force_{leg}_{a}'] for a in 'xyz']), axis=1) for leg in LEGS])
+    weight = np.array([0.0, 0.0, -geometry.total_mass * GRAVITY])
+    for k in range(0, n, stride):
+        roll, pitch = columns['gt_roll'][k], columns['gt_pitch'][k]
+        alpha, beta, gamma = joints['alpha'][k], joints['beta'][k], joints['steer'][k]
+        if not np.all(np.isfinite([roll, pitch, *alpha, *beta, *gamma])):
+            continue
+        contact = norms[k] >= contact_force
+        if np.count_nonzero(contact) < 3:
+            margins[k] = 0.0
+            continue
+        estimate = direct_kinematics(geometry, roll, pitch, alpha, beta, gamma)
+        net_force = rotation_matrix(roll, pitch).T @ weight
+        margins[k] = force_angle_margin(estimate.contact_points[contact],
+                                        centre_of_mass(geometry, alpha, beta),
+                                        net_force).margin_rad
+    valid = np.isfinite(margins)
+    if np.any(valid):
+        index = np.maximum.accumulate(np.where(valid, np.arange(n), 0))
+        margins = np.where(np.arange(n) >= np.argmax(valid), margins[index], np.nan)
+    return margins
+
+
 def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor: float,
               stability=None) -> dict:
     """The figures of DESIGN.md sec. 7 (angles in degrees, lengths in metres)."""

@@ -54,7 +54,10 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[str, int] = {}
+        self.topics: dict[str, tuple[str, bool]] = {}
         self.message_count = 0
+        self.first_ns: int | None = None
+        self.last_ns = 0
 
     def add_channel(self, topic: str, type_name: str, transient_local: bool = False) -> int:
         if topic in self._channels:
@@ -68,6 +71,7 @@ class BagWriter:
             topic=topic, message_encoding='cdr', schema_id=self._schemas[type_name],
             metadata={'offered_qos_profiles': offered_qos_profiles(transient_local)})
         self._sequence[topic] = 0
+        self.topics[topic] = (type_name, transient_local)
         return self._channels[topic]
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
@@ -77,6 +81,9 @@ class BagWriter:
                                  data=bytes(data), publish_time=int(log_time_ns),
                                  sequence=self._sequence[topic])
         self.message_count += 1
+        if self.first_ns is None:
+            self.first_ns = int(log_time_ns)
+        self.last_ns = max(self.last_ns, int(log_time_ns))
 
     def close(self) -> None:
         if not self._stream.closed:
@@ -88,6 +95,32 @@ class BagWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def write_metadata(bag: BagWriter) -> Path:
+    """rosbag2's ``metadata.yaml`` next to the file, so ``ros2 bag info/play <folder>``
+    works as on a bag ``ros2 bag record -s mcap`` wrote (format version 9, Jazzy)."""
+    import yaml
+    start = bag.first_ns or 0
+    duration = max(bag.last_ns - start, 0)
+    topics = [{'topic_metadata': {
+        'name': topic, 'type': type_name, 'serialization_format': 'cdr',
+        'offered_qos_profiles': offered_qos_profiles(latched), 'type_description_hash': ''},
+        'message_count': bag._sequence[topic]}
+        for topic, (type_name, latched) in bag.topics.items()]
+    info = {'rosbag2_bagfile_information': {
+        'version': 9, 'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': bag.message_count, 'topics_with_message_count': topics,
+        'compression_format': '', 'compression_mode': '',
+        'relative_file_paths': [bag.path.name],
+        'files': [{'path': bag.path.name, 'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': duration}, 'message_count': bag.message_count}],
+        'custom_data': {}, 'ros_distro': 'jazzy'}}
+    path = bag.path.parent / 'metadata.yaml'
+    path.write_text(yaml.safe_dump(info, sort_keys=False), encoding='utf-8')
+    return path
 
 
 def read_bag(path: str | Path, topics: Iterable[str] | None = None

@@ -323,3 +323,43 @@ def trajectory_slope(trajectory: Trajectory, param: np.ndarray) -> np.ndarray:
 
 def path_length(reference: ReferenceTrajectory) -> float:
     return float(np.sum(np.hypot(np.diff(reference.x), np.diff(reference.y))))
+
+
+# --- what the processes are told ----------------------------------------------------------
+
+def terrain_parameters(terrain: Terrain, seed: int) -> dict:
+    """Arguments of ``hylos_sim_bridge.terrain.make_terrain`` for this terrain."""
+    options = dict(terrain.options)
+    if terrain.kind == 'heightmap':
+        options.update(file=str(terrain.file), cell_size=terrain.cell_size,
+                       height_scale=terrain.height_scale)
+    elif terrain.kind == 'rough':
+        options.setdefault('seed', seed)
+    return options
+
+
+def validate_terrain(scenario: Scenario) -> None:
+    """Build the terrain as the bridge will, so that an unreadable heightmap or a wrong
+    terrain option fails before any process starts (ValueError with the reason)."""
+    from hylos_sim_bridge.terrain import make_terrain
+    try:
+        make_terrain(scenario.terrain.kind, terrain_parameters(scenario.terrain, scenario.seed))
+    except (OSError, ValueError, TypeError) as error:
+        raise ValueError(f'terrain {scenario.terrain.kind!r}: {error}') from None
+
+
+def node_parameters(scenario: Scenario) -> dict[str, dict]:
+    """Per node, the parameters set on top of hylos.yaml (``-p name:=value``)."""
+    params = {name: {'use_sim_time': True} for name in NODES}
+    bridge = params['sim_bridge']
+    bridge.update({'mode': 'lockstep', 'terrain.type': scenario.terrain.kind,
+                   'seed': scenario.seed, 'gui': scenario.gui,
+                   'start.x': scenario.start[0], 'start.y': scenario.start[1],
+                   'start.yaw': scenario.start[2]})
+    for key, value in terrain_parameters(scenario.terrain, scenario.seed).items():
+        bridge[f'terrain.{key}'] = value
+    params['posture_controller']['mode'] = scenario.posture_mode
+    params['trajectory_controller']['mode'] = scenario.trajectory.controller
+    for node, values in scenario.parameters.items():
+        params[node].update(values)
+    return params

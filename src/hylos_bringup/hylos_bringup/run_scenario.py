@@ -1,0 +1,397 @@
+"""``run_scenario``: run one scenario in closed loop and write its results folder.
+
+The bridge and the four control nodes run as separate processes, the installed
+executables ``ros2 run`` starts, each with hylos.yaml and the scenario's overrides, in a
+ROS domain leased for this run, with the bridge in lock-step (DESIGN.md sec. 5). The
+runner itself only records every topic to an MCAP bag, publishes the planned path and
+watches the simulated clock; when the scenario's duration has passed it stops every
+process by pid and writes ``results/<scenario>/<YYYYmmdd-HHMMSS>/``: ``summary.json``,
+``timeseries.csv``, the plots and ``bag/`` (DESIGN.md sec. 7).
+
+Order of start-up, chosen so that discovery time never changes the run: the four nodes
+first; then the path, republished until the trajectory controller has it; then the
+bridge, which holds t = 0 until the first command of the complete chain arrives.
+"""
+
+import argparse
+import datetime
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hylos_bringup import analysis, plots
+from hylos_bringup.bag import BagWriter, write_metadata
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.scenario import (
+    Scenario,
+    available_scenarios,
+    load_scenario,
+    node_parameters,
+    reference_trajectory,
+    validate_terrain,
+)
+
+CONTROL_NODES = ('state_estimator', 'posture_controller', 'trajectory_controller',
+                 'inverse_velocity_solver')
+# Topics the bridge and nodes serve (DESIGN.md sec. 4), subscribed before anything starts
+# so that the bag misses no message; others are found by polling the graph.
+KNOWN_TOPICS = {
+    'clock': 'rosgraph_msgs/msg/Clock',
+    'joint_states': 'sensor_msgs/msg/JointState',
+    'imu': 'sensor_msgs/msg/Imu',
+    'joint_commands': 'sensor_msgs/msg/JointState',
+    'ground_truth/odom': 'nav_msgs/msg/Odometry',
+    'posture': 'sensor_msgs/msg/JointState',
+    'posture_rate': 'sensor_msgs/msg/JointState',
+    'contact_plane': 'geometry_msgs/msg/PoseStamped',
+    'odom': 'nav_msgs/msg/Odometry',
+    'cmd_vel': 'geometry_msgs/msg/TwistStamped',
+    'reference_path': 'nav_msgs/msg/Path',
+    'robot_description': 'std_msgs/msg/String',
+    **{f'contact_forces/{leg}': 'geometry_msgs/msg/WrenchStamped'
+       for leg in ('fl', 'fr', 'rl', 'rr')},
+}
+START_TIMEOUT = 60.0     # wall s for the processes to join the graph (2 loaded cores)
+STALL_TIMEOUT = 30.0     # wall s without simulated time advancing
+TIP_HOLD = 1.0           # sim s recorded after a tip-over before stopping early
+
+
+class RunError(RuntimeError):
+    """A failure the user gets as one line and a non-zero exit."""
+
+
+def config_file() -> Path:
+    source = Path(__file__).resolve().parents[1] / 'config' / 'hylos.yaml'
+    if source.is_file():
+        return source
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory('hylos_bringup')) / 'config' / 'hylos.yaml'
+
+
+def ros_arguments(parameters: dict, params_file: Path) -> list[str]:
+    """``--ros-args --params-file hylos.yaml -p name:=value ...`` of one node.
+
+    Strings are quoted: rcl reads ``-p`` values as YAML, where ``off`` is a boolean.
+    """
+    args = ['--ros-args', '--params-file', str(params_file)]
+    for name, value in parameters.items():
+        args += ['-p', f'{name}:={_yaml_value(value)}']
+    return args
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def results_folder(root: Path, name: str) -> Path:
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    folder = root / name / stamp
+    suffix = 1
+    while folder.exists():
+        folder = root / name / f'{stamp}-{suffix}'
+        suffix += 1
+    folder.mkdir(parents=True)
+    return folder
+
+
+class Progress:
+    """A one-line progress bar on stderr: sim time / duration and real-time factor."""
+
+    def __init__(self, duration: float, stream=sys.stderr, width: int = 30):
+        self.duration, self.stream, self.width = duration, stream, width
+        self.tty = stream.isatty()
+        self._last = -math.inf
+        self._quarter = 0
+
+    def update(self, sim: float, rtf: float, force: bool = False) -> None:
+        now = time.monotonic()
+        fraction = min(max(sim / self.duration, 0.0), 1.0)
+        if self.tty:
+            if not force and now - self._last < 0.2:
+                return
+            self._last = now
+            bar = '#' * int(fraction * self.width)
+            self.stream.write(f'\r[{bar:<{self.width}}] {sim:6.1f}/{self.duration:.1f} s sim'
+                              f'  {rtf:4.1f}x real time ')
+            self.stream.flush()
+        elif force or fraction >= 0.25 * (self._quarter + 1):
+            self._quarter = int(fraction * 4)
+            self.stream.write(f'[run_scenario] {sim:.1f}/{self.duration:.1f} s sim, '
+                              f'{rtf:.1f}x real time\n')
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write('\n')
+            self.stream.flush()
+
+
+@dataclass
+class RunState:
+    start_sim: float | None = None
+    start_wall: float | None = None
+    sim: float = 0.0
+    last_advance_wall: float = field(default_factory=time.monotonic)
+    tipped_at: float | None = None
+
+
+def path_message(scenario: Scenario):
+    """The planned path as nav_msgs/Path in odom, pose stamps = absolute sim times."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as PathMsg
+    reference = reference_trajectory(scenario)
+    msg = PathMsg()
+    msg.header.frame_id = 'odom'
+    for t, x, y, yaw in zip(reference.t, reference.x, reference.y, reference.yaw, strict=True):
+        pose = PoseStamped()
+        pose.header.frame_id = 'odom'
+        sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nsec
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        msg.poses.append(pose)
+    if msg.poses:
+        msg.header.stamp = msg.poses[0].header.stamp
+    return msg
+
+
+def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
+    """Run ``scenario``; returns its results folder. Raises RunError on failure."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+
+    from hylos_bringup.messages import message_class
+    from hylos_bringup.recorder import TopicRecorder
+
+    validate_terrain(scenario)
+    params_file = config_file()
+    folder = results_folder(output, scenario.name)
+    log_dir = folder / 'logs'
+    bag = BagWriter(folder / 'bag' / 'bag_0.mcap')
+    processes = []
+    lease = lease_domain_id()
+    context = rclpy.Context()
+    state = RunState()
+    progress = Progress(scenario.duration) if not quiet else None
+    odometry_cls = message_class('nav_msgs/msg/Odometry')
+    try:
+        env = ros_environment(lease.domain_id, log_dir)
+        rclpy.init(context=context, domain_id=lease.domain_id)
+        node = rclpy.create_node('scenario_runner', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+
+        def on_clock(now_ns: int) -> None:
+            sim = now_ns * 1e-9
+            if state.start_sim is None:
+                state.start_sim = sim
+            if sim > state.sim:
+                if state.start_wall is None:
+                    state.start_wall = time.monotonic()  # the bridge released t_0
+                state.last_advance_wall = time.monotonic()
+            state.sim = max(state.sim, sim)
+
+        recorder = TopicRecorder(node, bag, on_clock)
+        for topic, type_name in KNOWN_TOPICS.items():
+            recorder.subscribe(topic, type_name)
+
+        def on_truth(data: bytes) -> None:
+            msg = deserialize_message(data, odometry_cls)
+            q = msg.pose.pose.orientation
+            roll, pitch, _ = analysis._rpy(q)
+            if state.tipped_at is None and max(abs(roll), abs(pitch)) > scenario.metrics.tip_angle:
+                state.tipped_at = state.sim
+
+        node.create_subscription(odometry_cls, 'ground_truth/odom', on_truth, 10, raw=True)
+        path_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+        path_pub = node.create_publisher(message_class('nav_msgs/msg/Path'), 'reference_path',
+                                         path_qos)
+        parameters = node_parameters(scenario)
+
+        def start(package: str, name: str) -> None:
+            proc = node_process(package, name, env, ros_arguments(parameters[name], params_file),
+                                log_dir / f'{name}.log')
+            processes.append(proc.start())
+
+        for name in CONTROL_NODES:
+            start('hylos_posture', name)
+        _wait_for_nodes(executor, node, processes, CONTROL_NODES, recorder)
+        _send_path(executor, node, path_pub, path_message(scenario), processes)
+        start('hylos_sim_bridge', 'sim_bridge')
+        _wait_for_nodes(executor, node, processes, ('sim_bridge',), recorder)
+
+        end_sim = None
+        deadline = time.monotonic() + START_TIMEOUT + scenario.duration / 0.05
+        last_discovery = time.monotonic()
+        while True:
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if now - last_discovery > 1.0:
+                recorder.discover()
+                last_discovery = now
+            _check_alive(processes)
+            if state.start_sim is not None and end_sim is None:
+                end_sim = state.start_sim + scenario.duration
+            if progress is not None and state.start_sim is not None:
+                progress.update(state.sim - state.start_sim, _rtf(state))
+            if end_sim is not None and state.sim >= end_sim - 1e-9:
+                break
+            if state.tipped_at is not None and state.sim >= state.tipped_at + TIP_HOLD:
+                break
+            if now - state.last_advance_wall > STALL_TIMEOUT:
+                raise RunError(f'simulation stalled at t = {state.sim:.2f} s '
+                               f'(no clock for {STALL_TIMEOUT:.0f} s); logs in {log_dir}')
+            if now > deadline:
+                raise RunError(f'run took longer than {deadline:.0f} s wall time')
+        rtf = _rtf(state)
+        if progress is not None:
+            progress.update(state.sim - state.start_sim, rtf, force=True)
+            progress.close()
+        # Drain what is already queued, then stop the bridge first so no step is lost.
+        for _ in range(50):
+            executor.spin_once(timeout_sec=0.0)
+    finally:
+        for proc in reversed(processes):
+            proc.stop()
+        try:
+            if 'executor' in locals():
+                executor.shutdown()
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+            bag.close()
+            lease.release()
+    write_metadata(bag)
+    _write_results(scenario, folder, rtf)
+    return folder
+
+
+def _rtf(state: RunState) -> float:
+    if state.start_wall is None or state.start_sim is None:
+        return 0.0
+    wall = time.monotonic() - state.start_wall
+    return (state.sim - state.start_sim) / wall if wall > 0 else 0.0
+
+
+def _check_alive(processes) -> None:
+    for proc in processes:
+        if not proc.running:
+            tail = proc.log_tail(1).strip()
+            raise RunError(f'{proc.name} exited with code {proc.popen.returncode}'
+                           + (f': {tail}' if tail else ''))
+
+
+def _wait_for_nodes(executor, node, processes, names, recorder) -> None:
+    deadline = time.monotonic() + START_TIMEOUT
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        _check_alive(processes)
+        if set(names) <= set(node.get_node_names()):
+            recorder.discover()
+            return
+    missing = sorted(set(names) - set(node.get_node_names()))
+    raise RunError(f'{", ".join(missing)} did not start within {START_TIMEOUT:.0f} s')
+
+
+def _send_path(executor, node, publisher, message, processes) -> None:
+    """Publish the path until the trajectory controller subscribes, then a few times more
+    (the stamps are absolute, so a repeated path changes nothing)."""
+    deadline = time.monotonic() + START_TIMEOUT
+
+    def subscribed() -> bool:
+        return any(info.node_name == 'trajectory_controller'
+                   for info in node.get_subscriptions_info_by_topic(publisher.topic_name))
+
+    while not subscribed() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        _check_alive(processes)
+    if not subscribed():
+        raise RunError('the trajectory controller did not subscribe to reference_path')
+    for _ in range(5):
+        publisher.publish(message)
+        end = time.monotonic() + 0.1
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+
+
+def _write_results(scenario: Scenario, folder: Path, rtf: float) -> dict:
+    columns, checks = analysis.read_run(folder / 'bag' / 'bag_0.mcap')
+    columns = analysis.add_derived_columns(columns, scenario)
+    stability = analysis.stability_margins(columns, scenario.metrics.contact_force)
+    columns['stability_margin'] = stability
+    summary = analysis.summarize(columns, checks, scenario, rtf, stability)
+    (folder / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    analysis.write_timeseries(columns, folder / 'timeseries.csv')
+    plots.write_plots(columns, reference_trajectory(scenario), folder, scenario.name)
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='run_scenario',
+        description='Run a Hylos scenario in closed loop (PyBullet bridge and the four '
+                    'control nodes in separate processes, lock-step) and write '
+                    'results/<scenario>/<time>/ with summary.json, timeseries.csv, plots '
+                    'and an MCAP bag.',
+        epilog='scenarios: ' + ', '.join(available_scenarios()))
+    parser.add_argument('scenario', help='scenario name (config/scenarios) or YAML file')
+    parser.add_argument('--posture-control', choices=('nominal', 'slope', 'off'),
+                        help='posture mode: nominal posture, slope-adaptive, or off '
+                             '(pure rolling)')
+    parser.add_argument('--trajectory', choices=('open_loop', 'closed_loop'),
+                        help='trajectory controller mode')
+    parser.add_argument('--terrain-file', help='heightmap: .npy in metres or 16-bit PNG')
+    parser.add_argument('--cell-size', type=float, help='heightmap cell size (m)')
+    parser.add_argument('--height-scale', type=float,
+                        help='height of a full-scale PNG pixel (m)')
+    parser.add_argument('--speed', type=float, help='speed along the path (m/s)')
+    parser.add_argument('--duration', type=float, help='simulated duration (s)')
+    parser.add_argument('--seed', type=int, help='random seed of terrain and noise')
+    parser.add_argument('--gui', action='store_true', help='open the PyBullet window')
+    parser.add_argument('--output', default='results',
+                        help='root of the results folders (default: ./results)')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario).with_overrides(
+            posture_control=args.posture_control, trajectory=args.trajectory,
+            terrain_file=args.terrain_file, cell_size=args.cell_size,
+            height_scale=args.height_scale, speed=args.speed, duration=args.duration,
+            seed=args.seed, gui=True if args.gui else None)
+        folder = run(scenario, Path(args.output), quiet=args.quiet)
+    except (ValueError, RunError, FileNotFoundError, OSError) as error:
+        print(f'run_scenario: error: {error}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('run_scenario: interrupted', file=sys.stderr)
+        return 130
+    summary = json.loads((folder / 'summary.json').read_text())
+    print(f'{scenario.name}: results in {folder}')
+    print(f'  max roll/pitch error {summary["roll_error_max_deg"]:.2f}/'
+          f'{summary["pitch_error_max_deg"]:.2f} deg, tipped over: {summary["tipped_over"]}, '
+          f'cross-track RMS {summary["cross_track_rms_m"] * 100:.1f} cm, '
+          f'final position error {summary["final_position_error_m"] * 100:.1f} cm, '
+          f'{summary["real_time_factor"]:.1f}x real time')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
