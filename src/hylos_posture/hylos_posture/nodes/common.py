@@ -1,0 +1,437 @@
+"""What the four control nodes share: QoS, stamps, parameters, diagnostics, message I/O.
+
+The nodes are thin adapters (DESIGN.md section 2): this module keeps the per-message work
+small (cached name look-ups, preallocated messages, no parameter reads in callbacks) so
+that the lock-step pipeline of section 5 stays well inside one control period.
+"""
+
+import array
+import math
+import signal
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+
+from hylos_posture.model.geometry import Geometry, default_config_path
+
+# DESIGN.md section 4: reliable, keep-last 10, volatile on every suite topic.
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                          DiagnosticStatus.STALE)
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds (exact, no float rounding)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def set_stamp(stamp, ns: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def float_array(values) -> array.array:
+    """An array.array('d'): the form rclpy's sequence<double> setters accept without a copy
+    loop."""
+    out = array.array('d')
+    out.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+    return out
+
+
+def all_finite(*arrays) -> bool:
+    return all(bool(np.isfinite(a).all()) for a in arrays)
+
+
+class StampedBuffer:
+    """The last few messages of one topic, ordered by stamp (the lock-step joins of
+    DESIGN.md section 5 look inputs up by stamp, never by arrival order)."""
+
+    def __init__(self, size: int = 8):
+        self._items = deque(maxlen=size)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def clear(self) -> None:
+        self._items.clear()
+
+    @property
+    def newest_stamp(self) -> int | None:
+        return self._items[-1][0] if self._items else None
+
+    def add(self, stamp: int, value) -> bool:
+        """Append; a repeat of the newest stamp is ignored (lock-step republishing), an
+        older stamp returns False and is not stored."""
+        if self._items and stamp <= self._items[-1][0]:
+            return stamp == self._items[-1][0]
+        self._items.append((stamp, value))
+        return True
+
+    def find(self, stamp: int, tolerance: int = 0):
+        """The newest value whose stamp is within ``tolerance`` ns of ``stamp``, or None."""
+        for item_stamp, value in reversed(self._items):
+            if abs(item_stamp - stamp) <= tolerance:
+                return value
+            if item_stamp < stamp - tolerance:
+                return None
+        return None
+
+    def newest_before(self, stamp: int):
+        """(stamp, value) of the newest entry strictly older than ``stamp``, or None."""
+        for item in reversed(self._items):
+            if item[0] < stamp:
+                return item
+        return None
+
+
+class JointIndex:
+    """Maps a JointState's name list onto a fixed name order, caching the last layout."""
+
+    def __init__(self, names):
+        self.names = tuple(names)
+        self._lookup = {name: i for i, name in enumerate(self.names)}
+        self._layout = None
+        self._index = None
+
+    def index(self, names) -> np.ndarray:
+        """Positions in the message of ``self.names``; ValueError naming missing joints."""
+        if names != self._layout:
+            positions = {name: i for i, name in enumerate(names)}
+            if len(positions) != len(names):
+                raise ValueError('duplicate joint names')
+            missing = [name for name in self.names if name not in positions]
+            if missing:
+                raise ValueError(f'missing joints: {", ".join(missing)}')
+            self._index = np.array([positions[name] for name in self.names], dtype=np.intp)
+            self._layout = list(names)
+        return self._index
+
+    def read(self, msg, need_velocity: bool = True):
+        """(position, velocity) in ``self.names`` order from a JointState; ValueError if
+        fields are missing, of wrong length or not finite. velocity is None if not needed
+        and absent."""
+        index = self.index(msg.name)
+        count = len(msg.name)
+        if len(msg.position) != count:
+            raise ValueError(f'{len(msg.position)} positions for {count} names')
+        position = np.asarray(msg.position, dtype=float)[index]
+        velocity = None
+        if need_velocity or len(msg.velocity):
+            if len(msg.velocity) != count:
+                raise ValueError(f'{len(msg.velocity)} velocities for {count} names')
+            velocity = np.asarray(msg.velocity, dtype=float)[index]
+            if not np.isfinite(velocity).all():
+                raise ValueError('non-finite velocity')
+        if not np.isfinite(position).all():
+            raise ValueError('non-finite position')
+        return position, velocity
+
+
+class JointStateWriter:
+    """A preallocated JointState with fixed names: each publish writes only numbers."""
+
+    def __init__(self, names, frame_id: str = '', velocity: bool = True, position: bool = True):
+        self.msg = JointState()
+        self.msg.header.frame_id = frame_id
+        self.msg.name = list(names)
+        count = len(names)
+        self._position = array.array('d', [0.0] * count) if position else None
+        self._velocity = array.array('d', [0.0] * count) if velocity else None
+        self.position = np.frombuffer(self._position, dtype=float) if position else None
+        self.velocity = np.frombuffer(self._velocity, dtype=float) if velocity else None
+        if position:
+            self.msg.position = self._position
+        if velocity:
+            self.msg.velocity = self._velocity
+
+    def stamped(self, stamp) -> JointState:
+        """The message with ``stamp`` (a builtin_interfaces/Time, reused as is)."""
+        self.msg.header.stamp = stamp
+        return self.msg
+
+
+# ---------------------------------------------------------------------------------------
+# Parameters
+
+
+def descriptor(description: str, *, low=None, high=None, read_only: bool = False,
+               integer: bool = False, constraints: str = '') -> ParameterDescriptor:
+    desc = ParameterDescriptor(description=description, read_only=read_only,
+                               additional_constraints=constraints)
+    if low is not None and high is not None:
+        if integer:
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                            to_value=float(high), step=0.0)]
+    return desc
+
+
+def _flatten(mapping: Mapping, prefix: str = '') -> dict:
+    flat = {}
+    for key, value in mapping.items():
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, f'{prefix}{key}.'))
+        else:
+            flat[f'{prefix}{key}'] = value
+    return flat
+
+
+def _shared_defaults() -> dict:
+    with open(default_config_path(), encoding='utf-8') as stream:
+        return _flatten(yaml.safe_load(stream)['/**']['ros__parameters'])
+
+
+def declare_geometry(node) -> Geometry:
+    """Declare the shared ``/**`` robot description of hylos.yaml read-only and freeze it.
+
+    Every node receives the same parameter file; defaults come from the installed
+    hylos.yaml, so a node started without --params-file still gets the real robot.
+    """
+    values = {}
+    for name, default in _shared_defaults().items():
+        if isinstance(default, list):
+            default = [float(v) for v in default]
+        elif isinstance(default, int | float) and not isinstance(default, bool):
+            default = float(default)
+        else:
+            continue
+        desc = descriptor(f'robot description from hylos.yaml /** ({name}); read-only',
+                          read_only=True)
+        if node.has_parameter(name):
+            values[name] = node.get_parameter(name).value
+        else:
+            values[name] = node.declare_parameter(name, default, desc).value
+    return Geometry.from_parameters(values)
+
+
+class ParameterTable:
+    """Declared node parameters with validators; updates are all-or-nothing.
+
+    ``add(name, default, description, validate=None, low=, high=)``: ``validate(value)``
+    returns an error string or None. ``apply(values)`` is called with the full, validated
+    mapping (name -> value) after every accepted change, so nodes cache plain Python /
+    numpy values and never read parameters inside a message callback.
+    """
+
+    def __init__(self, node, apply: Callable[[dict], None]):
+        self._node = node
+        self._apply = apply
+        self._validators = {}
+        self.values = {}
+
+    def add(self, name, default, description, validate=None, **range_):
+        desc = descriptor(description, **range_)
+        self._validators[name] = validate
+        self.values[name] = self._node.declare_parameter(name, default, desc).value
+
+    def start(self) -> None:
+        problems = self.check(self.values)
+        if problems:
+            raise ValueError('invalid parameters: ' + '; '.join(problems))
+        self._apply(dict(self.values))
+        self._node.add_on_set_parameters_callback(self._on_set)
+
+    def check(self, values: dict) -> list[str]:
+        problems = []
+        for name, value in values.items():
+            validate = self._validators.get(name)
+            if validate is not None:
+                error = validate(value)
+                if error:
+                    problems.append(f'{name}: {error}')
+        return problems
+
+    def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
+        candidate = dict(self.values)
+        for parameter in parameters:
+            if parameter.name in candidate:
+                candidate[parameter.name] = parameter.value
+        problems = self.check(candidate)
+        if not problems:
+            try:
+                self._apply(dict(candidate))
+            except ValueError as error:
+                problems = [str(error)]
+        if problems:
+            reason = '; '.join(problems)
+            self._node.get_logger().warning(f'parameter update refused: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        self.values = candidate
+        return SetParametersResult(successful=True)
+
+
+def finite_vector(length: int, *, positive: bool = False, nonnegative: bool = False):
+    """Validator of a double array of a given length."""
+    def validate(value):
+        try:
+            vector = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            return 'expected numbers'
+        if vector.shape != (length,):
+            return f'expected {length} values, got {vector.size}'
+        if not np.isfinite(vector).all():
+            return 'values must be finite'
+        if positive and np.any(vector <= 0.0):
+            return 'values must be positive'
+        if nonnegative and np.any(vector < 0.0):
+            return 'values must be non-negative'
+        return None
+    return validate
+
+
+def one_of(*choices):
+    def validate(value):
+        return None if value in choices else f'expected one of {", ".join(choices)}'
+    return validate
+
+
+def finite_number(low=-math.inf, high=math.inf, *, open_low=False):
+    def validate(value):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            return 'expected a number'
+        if not math.isfinite(number):
+            return 'must be finite'
+        if number < low or (open_low and number <= low) or number > high:
+            return f'must be in {"(" if open_low else "["}{low}, {high}]'
+        return None
+    return validate
+
+
+# ---------------------------------------------------------------------------------------
+# Diagnostics
+
+
+class Diagnostics:
+    """A node's health, published on ``diagnostics`` at 1 Hz (node clock: sim time when
+    use_sim_time is set), plus throttled log lines for rejected input (DESIGN.md sec. 6).
+    """
+
+    def __init__(self, node, hardware_id: str = 'hylos', period: float = 1.0,
+                 log_period: float = 2.0):
+        self._node = node
+        self._publisher = node.create_publisher(DiagnosticArray, 'diagnostics', QOS)
+        self._name = f'{node.get_name()}'
+        self._hardware_id = hardware_id
+        self._log_period = log_period
+        self._last_log = {}
+        self.rejected = {}
+        self.last_rejection = ''
+        self._window_rejections = 0
+        self._conditions = {}
+        self.values = {}
+        self._timer = node.create_timer(period, self.publish)
+
+    def reject(self, reason: str, detail: str = '') -> None:
+        """Count a rejected message; log at most once per log period per reason."""
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self._window_rejections += 1
+        self.last_rejection = f'{reason}: {detail}' if detail else reason
+        now = time.monotonic()
+        if now - self._last_log.get(reason, -math.inf) >= self._log_period:
+            self._last_log[reason] = now
+            self._node.get_logger().warning(
+                f'rejected ({self.rejected[reason]} so far) {self.last_rejection}')
+
+    def condition(self, key: str, level: int | None, message: str = '') -> None:
+        """Set (level, message) of a named condition, or clear it with level None."""
+        if level is None:
+            self._conditions.pop(key, None)
+        else:
+            self._conditions[key] = (level, message)
+
+    def status(self) -> DiagnosticStatus:
+        level, messages = OK, []
+        for key, (cond_level, message) in sorted(self._conditions.items()):
+            level = max(level, cond_level)
+            messages.append(message or key)
+        if self._window_rejections:
+            level = max(level, WARN)
+            messages.append(f'{self._window_rejections} rejected input(s): '
+                            f'{self.last_rejection}')
+        status = DiagnosticStatus(level=level, name=self._name,
+                                  hardware_id=self._hardware_id,
+                                  message='; '.join(messages) if messages else 'ok')
+        values = [KeyValue(key=f'rejected.{k}', value=str(v)) for k, v in self.rejected.items()]
+        values += [KeyValue(key=k, value=str(v)) for k, v in self.values.items()]
+        status.values = values
+        return status
+
+    def publish(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.status = [self.status()]
+        self._publisher.publish(msg)
+        self._window_rejections = 0
+
+
+# ---------------------------------------------------------------------------------------
+# Processes
+
+
+def make_executor(context=None):
+    """The fastest executor this rclpy offers: the events executor (C++ dispatch) cuts the
+    per-message overhead about fourfold against SingleThreadedExecutor."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run_nodes(node_classes, args=None) -> None:
+    """The Jazzy ``main()`` idiom for one or several nodes in one executor.
+
+    rclpy's own signal handler would shut the context down before the nodes could say
+    goodbye; the solver must publish a zero command on the way out (DESIGN.md sec. 6), so
+    SIGINT and SIGTERM raise KeyboardInterrupt here and ``on_shutdown()`` runs while the
+    context is still valid.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _raise_interrupt)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    nodes = []
+    try:
+        nodes = [cls() for cls in node_classes]
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        for node in nodes:
+            on_shutdown = getattr(node, 'on_shutdown', None)
+            if on_shutdown is not None and rclpy.ok():
+                try:
+                    on_shutdown()
+                except Exception as error:  # noqa: BLE001 - best effort on the way out
+                    node.get_logger().error(f'shutdown action failed: {error}')
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()

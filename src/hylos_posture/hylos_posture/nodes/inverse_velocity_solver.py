@@ -1,0 +1,399 @@
+"""Inverse-velocity solver: xi_dot -> joint rates u and steering angles gamma (eq. 25-33),
+with the contact-force correction s_n = K_f (f_n - f_0) (eq. 37).
+
+On each ``posture_rate`` stamped t_k, joined with the ``posture``, ``joint_states``,
+``contact_plane`` (and, when K_f > 0, the four ``contact_forces/*``) of the same stamp, it
+builds xi_dot from pi_dot and the newest ``cmd_vel`` stamped strictly before t_k (one step
+of delay, so the result never depends on which branch of the pipeline arrived first),
+solves the model with the measured steering fed back, and publishes ``joint_commands``
+stamped t_k. Safety (DESIGN.md section 6): stale cmd_vel stops the horizontal motion;
+stale posture_rate or sensors stop everything (zero rates, steering held).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from hylos_posture.model.control import contact_force_correction, reference_normal_forces
+from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
+from hylos_posture.model.inverse_velocity import solve_inverse_velocity
+from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.state_velocity import state_velocity
+from hylos_posture.nodes.common import (
+    QOS,
+    WARN,
+    Diagnostics,
+    JointIndex,
+    JointStateWriter,
+    ParameterTable,
+    StampedBuffer,
+    all_finite,
+    declare_geometry,
+    finite_number,
+    run_nodes,
+    set_stamp,
+    stamp_ns,
+)
+from hylos_posture.nodes.posture_controller import plane_normal_from_quaternion
+
+NAN = float('nan')
+# Columns of joint_commands (JOINT_NAMES order) that carry a velocity / a position.
+_VELOCITY_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if not n.endswith('steer')])
+_STEER_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if n.endswith('steer')])
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """u (12,) = (alpha_dot, beta_dot, omega) per leg, gamma (4,), and how it was made."""
+
+    u: np.ndarray
+    gamma: np.ndarray
+    success: bool
+    reason: str
+    scale: float = 1.0
+    residual: float = 0.0
+    condition_number: float = 1.0
+
+
+class InverseVelocitySolverCore:
+    """From (configuration, plane normal, cmd_vel, pi_dot, normal forces) to a command.
+
+    Approximations made explicit (sec. 4.4): the horizontal command (vx, vy, yaw rate) is
+    lifted onto the average contact plane and z_g_dot is taken along the plane normal
+    (model.state_velocity), instead of the paper's v_z = -z_dot with z_s_dot = 0; the
+    roll and pitch rates are used as given (no small-angle omega ~ phi_dot).
+    """
+
+    def __init__(self, geometry: Geometry):
+        self.geometry = geometry
+        self.damping = 0.01
+        self.hold_speed = 1e-4
+        self.exact = True
+        self.contact_force_gain = 0.0
+        self.max_normal_speed = 0.02
+
+    def solve(self, configuration: Configuration, plane_normal: np.ndarray,
+              cmd_vel: np.ndarray, pi_dot: np.ndarray,
+              normal_forces: np.ndarray | None = None) -> JointCommand:
+        xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2], float(cmd_vel[2]),
+                                pi_dot)
+        s_n = None
+        if self.contact_force_gain > 0.0 and normal_forces is not None:
+            f_0 = reference_normal_forces(self.geometry, configuration)
+            s_n = np.clip(contact_force_correction(normal_forces, f_0,
+                                                   self.contact_force_gain),
+                          -self.max_normal_speed, self.max_normal_speed)
+        kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
+        if s_n is not None:
+            kwargs['normal_slip'] = s_n
+        solution = solve_inverse_velocity(self.geometry, configuration, xi_dot, **kwargs)
+        return JointCommand(np.asarray(solution.u, float), np.asarray(solution.gamma, float),
+                            bool(solution.success), str(solution.reason),
+                            float(solution.scale), float(solution.residual),
+                            float(solution.condition_number))
+
+
+class InverseVelocitySolver(Node):
+    """ROS adapter of :class:`InverseVelocitySolverCore` with the stamp joins and the
+    time-outs."""
+
+    def __init__(self, **kwargs):
+        super().__init__('inverse_velocity_solver', **kwargs)
+        self.geometry = declare_geometry(self)
+        self.diagnostics = Diagnostics(self)
+        self.core = InverseVelocitySolverCore(self.geometry)
+        self.params = ParameterTable(self, self._apply_parameters)
+        p = self.params
+        p.add('cmd_vel_timeout', 0.5, 'stamp age (s) beyond which cmd_vel counts as zero '
+              '(horizontal motion stops, posture control goes on)',
+              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
+        p.add('posture_rate_timeout', 0.1, 'stamp age (s) of posture_rate, behind the newest '
+              'joint_states, beyond which the rover stops',
+              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
+        p.add('sensor_timeout', 0.1, 'age (s, node clock) of the newest joint_states beyond '
+              'which the rover stops', finite_number(0.0, 10.0, open_low=True),
+              low=0.0, high=10.0)
+        p.add('watchdog_period', 0.01, 'period (s, node clock) of the sensor time-out check',
+              finite_number(0.001, 1.0), low=0.001, high=1.0)
+        p.add('damping', 0.01, 'largest damping (m) of a leg block of J~ near a singularity '
+              '(damped least squares)', finite_number(0.0, 1.0), low=0.0, high=1.0)
+        p.add('hold_speed', 1e-4, 'in-plane wheel speed (m/s) below which the steering is held',
+              finite_number(0.0, 1.0), low=0.0, high=1.0)
+        p.add('exact_model', True, 'rim contact point and leg-end rotation terms (DESIGN.md '
+              'sec. 3); false: the printed paper (eq. 8-9), for comparison only')
+        p.add('contact_force_gain', 5e-4, 'K_f of eq. 37 (m/s per N): s_n = K_f (f_n - f_0) '
+              'on the normal rows; 0 disables it', finite_number(0.0, 0.01), low=0.0,
+              high=0.01)
+        p.add('max_normal_speed', 0.02, 'clip (m/s) of the contact-force correction s_n',
+              finite_number(0.0, 0.2), low=0.0, high=0.2)
+        p.add('controller_commands', True, 'also publish ros2_control style '
+              'leg_velocity_controller/commands and steering_position_controller/commands')
+        p.start()
+
+        self._joints = JointIndex(JOINT_NAMES)
+        self._posture_index = JointIndex(POSTURE_NAMES)
+        self._rate_index = JointIndex(POSTURE_NAMES)
+        self._joint_states = StampedBuffer()
+        self._postures = StampedBuffer()
+        self._planes = StampedBuffer()
+        self._forces = [StampedBuffer() for _ in LEGS]
+        self._cmd_vel = StampedBuffer()
+        self._pending = {}
+        self._last_solved = None        # stamp (ns) of the last posture_rate answered
+        self._last_rate_stamp = None    # newest posture_rate stamp received
+        self._first_sensor = None
+        self._newest_sensor = None
+        self._measured_gamma = None
+        self._held_gamma = None
+        self._stopped_for = None
+
+        self._writer = JointStateWriter(JOINT_NAMES, 'base_link')
+        self._writer.position[:] = NAN
+        self._writer.velocity[:] = NAN
+        self._legs_msg = Float64MultiArray()
+        self._steer_msg = Float64MultiArray()
+        self.command_pub = self.create_publisher(JointState, 'joint_commands', QOS)
+        self.legs_pub = self.create_publisher(Float64MultiArray,
+                                              'leg_velocity_controller/commands', QOS)
+        self.steer_pub = self.create_publisher(Float64MultiArray,
+                                               'steering_position_controller/commands', QOS)
+        self.create_subscription(JointState, 'posture_rate', self._on_posture_rate, QOS)
+        self.create_subscription(JointState, 'posture', self._on_posture, QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS)
+        self.create_subscription(PoseStamped, 'contact_plane', self._on_plane, QOS)
+        self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_vel, QOS)
+        for i, leg in enumerate(LEGS):
+            self.create_subscription(WrenchStamped, f'contact_forces/{leg}',
+                                     lambda msg, i=i: self._on_force(i, msg), QOS)
+        self._watchdog = self.create_timer(self._watchdog_period, self._check_sensors)
+        self.diagnostics.values['solved'] = 0
+
+    def _apply_parameters(self, values: dict) -> None:
+        core = self.core
+        core.damping = float(values['damping'])
+        core.hold_speed = float(values['hold_speed'])
+        core.exact = bool(values['exact_model'])
+        core.contact_force_gain = float(values['contact_force_gain'])
+        core.max_normal_speed = float(values['max_normal_speed'])
+        self._cmd_timeout = int(float(values['cmd_vel_timeout']) * 1e9)
+        self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
+        self._sensor_timeout = int(float(values['sensor_timeout']) * 1e9)
+        self._controller_commands = bool(values['controller_commands'])
+        period = float(values['watchdog_period'])
+        if getattr(self, '_watchdog_period', period) != period and hasattr(self, '_watchdog'):
+            self._watchdog.cancel()
+            self.destroy_timer(self._watchdog)
+            self._watchdog = self.create_timer(period, self._check_sensors)
+        self._watchdog_period = period
+
+    # -- inputs --------------------------------------------------------------------------
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        try:
+            position, _ = self._joints.read(msg, need_velocity=False)
+        except ValueError as error:
+            self.diagnostics.reject('bad_joint_states', str(error))
+            return
+        if not self._joint_states.add(stamp, position):
+            self.diagnostics.reject('out_of_order', f'joint_states stamp {stamp} ns')
+            return
+        self._measured_gamma = position[2::4].copy()
+        if self._first_sensor is None:
+            self._first_sensor = stamp
+        self._newest_sensor = stamp
+        # posture_rate stale behind the sensors: the pipeline upstream is broken.
+        reference = self._last_rate_stamp if self._last_rate_stamp is not None else (
+            self._first_sensor)
+        if stamp - reference > self._rate_timeout:
+            self._stop('posture_rate stale', msg.header.stamp)
+            return
+        if self._pending:
+            self._process()
+
+    def _on_posture(self, msg: JointState) -> None:
+        try:
+            posture, _ = self._posture_index.read(msg, need_velocity=False)
+        except ValueError as error:
+            self.diagnostics.reject('bad_posture', str(error))
+            return
+        if not self._postures.add(stamp_ns(msg.header.stamp), posture):
+            self.diagnostics.reject('out_of_order', 'posture stamp')
+            return
+        if self._pending:
+            self._process()
+
+    def _on_plane(self, msg: PoseStamped) -> None:
+        o = msg.pose.orientation
+        normal = plane_normal_from_quaternion(o.x, o.y, o.z, o.w)
+        norm = float(np.linalg.norm(normal))
+        if not np.isfinite(normal).all() or abs(norm - 1.0) > 1e-3:
+            self.diagnostics.reject('bad_contact_plane', 'orientation not a unit quaternion')
+            return
+        if not self._planes.add(stamp_ns(msg.header.stamp), normal / norm):
+            self.diagnostics.reject('out_of_order', 'contact_plane stamp')
+            return
+        if self._pending:
+            self._process()
+
+    def _on_force(self, leg: int, msg: WrenchStamped) -> None:
+        f = msg.wrench.force
+        force = np.array([f.x, f.y, f.z])
+        if not np.isfinite(force).all():
+            self.diagnostics.reject('bad_contact_force', f'{LEGS[leg]}: non-finite')
+            return
+        if not self._forces[leg].add(stamp_ns(msg.header.stamp), force):
+            self.diagnostics.reject('out_of_order', f'contact_forces/{LEGS[leg]} stamp')
+            return
+        if self._pending and self.core.contact_force_gain > 0.0:
+            self._process()
+
+    def _on_cmd_vel(self, msg: TwistStamped) -> None:
+        t = msg.twist
+        value = np.array([t.linear.x, t.linear.y, t.angular.z])
+        if not np.isfinite(value).all():
+            self.diagnostics.reject('bad_cmd_vel', 'non-finite')
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if stamp == 0:
+            # Teleop without a stamp: it counts as received at the newest sensor stamp.
+            stamp = self._newest_sensor if self._newest_sensor is not None else 0
+            if self._cmd_vel.newest_stamp == stamp:
+                self._cmd_vel.clear()
+        if not self._cmd_vel.add(stamp, value):
+            self.diagnostics.reject('out_of_order', f'cmd_vel stamp {stamp} ns')
+
+    def _on_posture_rate(self, msg: JointState) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if self._last_solved is not None and stamp <= self._last_solved:
+            if stamp == self._last_solved:  # a lock-step repeat: same input, same answer
+                self.command_pub.publish(self._writer.msg)
+            else:
+                self.diagnostics.reject('out_of_order', f'posture_rate stamp {stamp} ns')
+            return
+        try:
+            _, rate = self._rate_index.read(msg, need_velocity=True)
+        except ValueError as error:
+            self.diagnostics.reject('bad_posture_rate', str(error))
+            return
+        self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
+        self._pending[stamp] = (msg.header.stamp, rate)
+        if len(self._pending) > 8:
+            del self._pending[min(self._pending)]
+            self.diagnostics.reject('unpaired', 'posture_rate without sensors')
+        self._process()
+
+    # -- solve ---------------------------------------------------------------------------
+
+    def _process(self) -> None:
+        use_forces = self.core.contact_force_gain > 0.0
+        for stamp in sorted(self._pending):
+            joints = self._joint_states.find(stamp)
+            posture = self._postures.find(stamp)
+            normal = self._planes.find(stamp)
+            if joints is None or posture is None or normal is None:
+                continue
+            forces = None
+            if use_forces:
+                found = [buffer.find(stamp) for buffer in self._forces]
+                if any(force is None for force in found):
+                    continue
+                forces = np.array(found)
+            stamp_msg, rate = self._pending.pop(stamp)
+            for older in [s for s in self._pending if s < stamp]:
+                del self._pending[older]
+                self.diagnostics.reject('unpaired', f'posture_rate {older} ns skipped')
+            self._solve(stamp, stamp_msg, rate, joints, posture, normal, forces)
+
+    def _select_cmd_vel(self, stamp: int) -> np.ndarray:
+        """The newest cmd_vel stamped strictly before t_k, zero when missing or stale."""
+        entry = self._cmd_vel.newest_before(stamp)
+        if entry is None or stamp - entry[0] > self._cmd_timeout:
+            self.diagnostics.condition('cmd_vel', WARN, 'cmd_vel missing or stale: '
+                                       'horizontal motion stopped')
+            return np.zeros(3)
+        self.diagnostics.condition('cmd_vel', None)
+        return entry[1]
+
+    def _solve(self, stamp, stamp_msg, rate, joints, posture, normal, forces) -> None:
+        legs = joints.reshape(4, 4)
+        cmd_vel = self._select_cmd_vel(stamp)
+        try:
+            configuration = Configuration(roll=float(posture[0]), pitch=float(posture[1]),
+                                          alpha=legs[:, 0], beta=legs[:, 1], gamma=legs[:, 2],
+                                          normals=normal)
+            normal_forces = None if forces is None else forces @ normal
+            command = self.core.solve(configuration, normal, cmd_vel, rate, normal_forces)
+        except (ValueError, np.linalg.LinAlgError) as error:
+            command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, str(error))
+        if not all_finite(command.u, command.gamma):
+            command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, 'non-finite solution')
+        self._last_solved = stamp
+        self._stopped_for = None
+        self.diagnostics.condition('stale', None)
+        self._publish(stamp_msg, command.u, command.gamma)
+        self._update_diagnostics(command)
+
+    def _publish(self, stamp_msg, u: np.ndarray, gamma: np.ndarray) -> None:
+        writer = self._writer
+        writer.velocity[_VELOCITY_COLUMNS] = u
+        writer.position[_STEER_COLUMNS] = gamma
+        self._held_gamma = gamma.copy()
+        self.command_pub.publish(writer.stamped(stamp_msg))
+        if self._controller_commands:
+            self._legs_msg.data = [float(v) for v in u]
+            self._steer_msg.data = [float(v) for v in gamma]
+            self.legs_pub.publish(self._legs_msg)
+            self.steer_pub.publish(self._steer_msg)
+
+    def _update_diagnostics(self, command: JointCommand) -> None:
+        d = self.diagnostics
+        d.values['solved'] += 1
+        d.values['scale'] = f'{command.scale:.3f}'
+        d.values['residual'] = f'{command.residual:.2e}'
+        d.values['condition_number'] = f'{command.condition_number:.1f}'
+        d.condition('solve', None if command.success else WARN,
+                    f'inverse velocity failed: {command.reason}')
+        d.condition('saturation', WARN if command.scale < 1.0 else None,
+                    f'xi_dot scaled by {command.scale:.2f} to respect the joint limits')
+
+    # -- safety --------------------------------------------------------------------------
+
+    def _stop(self, reason: str, stamp_msg=None) -> None:
+        """Zero rates, steering held at the last command (or the measured angle)."""
+        gamma = self._held_gamma if self._held_gamma is not None else self._measured_gamma
+        if gamma is None:
+            return
+        if stamp_msg is None:
+            stamp_msg = self.get_clock().now().to_msg()
+        if self._stopped_for != reason:
+            self.get_logger().warning(f'stopping the rover: {reason}')
+        self._stopped_for = reason
+        self.diagnostics.condition('stale', WARN, f'stopped: {reason}')
+        self._publish(stamp_msg, np.zeros(12), gamma)
+
+    def _check_sensors(self) -> None:
+        if self._newest_sensor is None:
+            return
+        now = self.get_clock().now().nanoseconds
+        if now - self._newest_sensor > self._sensor_timeout:
+            self._stop('sensors stale')
+
+    def on_shutdown(self) -> None:
+        """Clean shutdown publishes a zero command (DESIGN.md section 6)."""
+        stamp = self.get_clock().now().to_msg()
+        if self._newest_sensor is not None:
+            set_stamp(stamp, max(self._newest_sensor, stamp_ns(stamp)))
+        self._stop('shutdown', stamp)
+
+
+def main(args=None):
+    run_nodes([InverseVelocitySolver], args=args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,222 @@
+"""Posture controller: pi_d from the mode, then pi_dot = K_pi (pi_d - pi) (eq. 36).
+
+On each ``posture`` stamped t_k (joined with the ``contact_plane`` of t_k in ``slope``
+mode) it publishes ``posture_rate`` stamped t_k: velocity = pi_dot command, position = the
+(reachable) pi_d it aims at. Modes: ``nominal`` (pi_n, sec. 4.2), ``slope`` (pi_s, sec.
+4.3), ``commanded`` (the latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
+"""
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from hylos_posture.model.control import posture_rate
+from hylos_posture.model.geometry import POSTURE_NAMES, SIGN_X, Geometry
+from hylos_posture.model.posture import (
+    nominal_posture,
+    reachable_posture,
+    slope_angles,
+    slope_posture,
+)
+from hylos_posture.nodes.common import (
+    QOS,
+    WARN,
+    Diagnostics,
+    JointIndex,
+    JointStateWriter,
+    ParameterTable,
+    StampedBuffer,
+    all_finite,
+    declare_geometry,
+    finite_number,
+    finite_vector,
+    one_of,
+    run_nodes,
+    stamp_ns,
+)
+
+MODES = ('nominal', 'slope', 'commanded', 'off')
+DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s
+DEFAULT_RATE_LIMITS = [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
+
+
+def plane_normal_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Third column of the rotation of (x, y, z, w): the contact plane normal."""
+    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+
+
+class PostureControllerCore:
+    """Desired posture and the proportional law of eq. 36, without ROS."""
+
+    def __init__(self, geometry: Geometry):
+        self.geometry = geometry
+        self.mode = 'nominal'
+        self.gains = np.array(DEFAULT_GAINS)
+        self.rate_limits = np.array(DEFAULT_RATE_LIMITS)
+        nominal = np.asarray(nominal_posture(geometry), dtype=float)
+        self.z_g = float(nominal[2])
+        self.half_wheelbase = float(np.mean(np.abs(nominal[3:])))
+
+    @property
+    def nominal(self) -> np.ndarray:
+        """pi_n with the configured ground clearance and half wheelbase."""
+        return np.concatenate(([0.0, 0.0, self.z_g], SIGN_X * self.half_wheelbase))
+
+    def desired(self, posture: np.ndarray, plane_normal: np.ndarray | None = None,
+                setpoint: np.ndarray | None = None) -> np.ndarray:
+        """pi_d of the current mode, clipped to what the legs reach; pi itself (no motion)
+        in ``off`` mode or in ``commanded`` mode before any setpoint."""
+        if self.mode == 'nominal':
+            target = self.nominal
+        elif self.mode == 'slope':
+            eta, theta = slope_angles(plane_normal, posture[0], posture[1])
+            target = slope_posture(self.geometry, eta, theta, z_g=self.z_g,
+                                   e_n=2.0 * self.half_wheelbase)
+        elif self.mode == 'commanded' and setpoint is not None:
+            target = setpoint
+        else:
+            return np.array(posture, dtype=float)
+        return np.asarray(reachable_posture(self.geometry, np.asarray(target, float)), float)
+
+    def command(self, posture: np.ndarray, plane_normal: np.ndarray | None = None,
+                setpoint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(pi_d, pi_dot): pi_dot = K (pi_d - pi) clipped per coordinate; 0 when off."""
+        target = self.desired(posture, plane_normal, setpoint)
+        if self.mode == 'off':
+            return target, np.zeros(7)
+        rate = np.asarray(posture_rate(target, posture, self.gains, self.rate_limits), float)
+        return target, rate
+
+
+class PostureController(Node):
+    """ROS adapter of :class:`PostureControllerCore`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('posture_controller', **kwargs)
+        self.geometry = declare_geometry(self)
+        self.diagnostics = Diagnostics(self)
+        self.core = PostureControllerCore(self.geometry)
+        self.params = ParameterTable(self, self._apply_parameters)
+        p = self.params
+        p.add('mode', 'nominal', 'desired posture: nominal (pi_n), slope (pi_s from the '
+              'contact plane), commanded (posture_setpoint), off (legs held)', one_of(*MODES))
+        p.add('gains', list(DEFAULT_GAINS), 'K_pi (1/s) per coordinate roll, pitch, z_g, '
+              'e_fl, e_fr, e_rl, e_rr (eq. 36)', _gains)
+        p.add('rate_limits', list(DEFAULT_RATE_LIMITS), 'max |pi_dot| per coordinate (rad/s '
+              'for roll, pitch; m/s for z_g, e_i)', finite_vector(7, positive=True))
+        p.add('z_g', self.core.z_g, 'desired ground clearance (m) of the nominal and slope '
+              'postures', finite_number(0.0, 1.0, open_low=True), low=0.0, high=1.0)
+        p.add('half_wheelbase', self.core.half_wheelbase, 'desired half wheelbase e_n / 2 (m) '
+              'of the nominal and slope postures', finite_number(0.0, 1.0, open_low=True),
+              low=0.0, high=1.0)
+        p.start()
+
+        self._posture_index = JointIndex(POSTURE_NAMES)
+        self._setpoint_index = JointIndex(POSTURE_NAMES)
+        self._planes = StampedBuffer()
+        self._pending = {}
+        self._setpoint = None
+        self._last_stamp = None
+        self._writer = JointStateWriter(POSTURE_NAMES, 'base_link')
+        self.rate_pub = self.create_publisher(JointState, 'posture_rate', QOS)
+        self.create_subscription(JointState, 'posture', self._on_posture, QOS)
+        self.create_subscription(PoseStamped, 'contact_plane', self._on_plane, QOS)
+        self.create_subscription(JointState, 'posture_setpoint', self._on_setpoint, QOS)
+        self.diagnostics.values['processed'] = 0
+
+    def _apply_parameters(self, values: dict) -> None:
+        core = self.core
+        core.mode = values['mode']
+        core.gains = np.array(values['gains'], dtype=float)
+        core.rate_limits = np.array(values['rate_limits'], dtype=float)
+        core.z_g = float(values['z_g'])
+        core.half_wheelbase = float(values['half_wheelbase'])
+        self.diagnostics.values['mode'] = core.mode
+
+    def _on_setpoint(self, msg: JointState) -> None:
+        try:
+            setpoint, _ = self._setpoint_index.read(msg, need_velocity=False)
+        except ValueError as error:
+            self.diagnostics.reject('bad_setpoint', str(error))
+            return
+        self._setpoint = setpoint
+
+    def _on_plane(self, msg: PoseStamped) -> None:
+        o = msg.pose.orientation
+        normal = plane_normal_from_quaternion(o.x, o.y, o.z, o.w)
+        norm = float(np.linalg.norm(normal))
+        if not np.isfinite(normal).all() or abs(norm - 1.0) > 1e-3:
+            self.diagnostics.reject('bad_contact_plane', 'orientation not a unit quaternion')
+            return
+        if not self._planes.add(stamp_ns(msg.header.stamp), normal / norm):
+            self.diagnostics.reject('out_of_order', 'contact_plane stamp')
+            return
+        if self._pending:
+            self._process()
+
+    def _on_posture(self, msg: JointState) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
+                self.rate_pub.publish(self._writer.msg)
+            else:
+                self.diagnostics.reject('out_of_order', f'posture stamp {stamp} ns')
+            return
+        try:
+            posture, _ = self._posture_index.read(msg, need_velocity=False)
+        except ValueError as error:
+            self.diagnostics.reject('bad_posture', str(error))
+            return
+        self._pending[stamp] = (msg.header.stamp, posture)
+        if len(self._pending) > 8:
+            del self._pending[min(self._pending)]
+            self.diagnostics.reject('unpaired', 'posture without contact_plane')
+        self._process()
+
+    def _process(self) -> None:
+        slope = self.core.mode == 'slope'
+        for stamp in sorted(self._pending):
+            normal = self._planes.find(stamp) if slope else None
+            if slope and normal is None:
+                continue
+            stamp_msg, posture = self._pending.pop(stamp)
+            for older in [s for s in self._pending if s < stamp]:
+                del self._pending[older]
+            self._control(stamp, stamp_msg, posture, normal)
+
+    def _control(self, stamp, stamp_msg, posture, normal) -> None:
+        try:
+            target, rate = self.core.command(posture, normal, self._setpoint)
+        except ValueError as error:
+            self.diagnostics.reject('control_failed', str(error))
+            target, rate = posture, np.zeros(7)
+        if not all_finite(target, rate):
+            self.diagnostics.reject('control_failed', 'non-finite posture rate')
+            target, rate = posture, np.zeros(7)
+        self._last_stamp = stamp
+        writer = self._writer
+        writer.position[:] = target
+        writer.velocity[:] = rate
+        self.rate_pub.publish(writer.stamped(stamp_msg))
+        self.diagnostics.values['processed'] += 1
+        saturated = bool(np.any(np.abs(rate) >= self.core.rate_limits * (1.0 - 1e-9)))
+        self.diagnostics.values['saturated'] = saturated
+        waiting = self.core.mode == 'commanded' and self._setpoint is None
+        self.diagnostics.condition('setpoint', WARN if waiting else None,
+                                   'commanded mode: no posture_setpoint yet, holding')
+
+
+def _gains(value):
+    error = finite_vector(7, nonnegative=True)(value)
+    if error is None and max(value) > 50.0:
+        return 'gains above 50 1/s are unstable at a 100 Hz control rate'
+    return error
+
+
+def main(args=None):
+    run_nodes([PostureController], args=args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,392 @@
+"""State estimator: encoders + inclinometer (+ leg force sensors) -> posture, contact plane,
+kinematic odometry and stability margin (sec. 4.3-4.4, DESIGN.md sections 3-5).
+
+On each ``joint_states`` stamped t_k, paired with the ``imu`` and the four
+``contact_forces/*`` of the same stamp, it publishes, all stamped t_k:
+``contact_plane``, ``posture`` (pi and a filtered pi_dot), ``odom`` and
+``stability_margin`` (named values, see STABILITY_NAMES).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+
+from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
+from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.posture import PostureEstimate, direct_kinematics
+from hylos_posture.model.rotations import (
+    quaternion_from_rpy,
+    rotation_matrix,
+    rpy_from_quaternion,
+    t_phi,
+)
+from hylos_posture.model.stability import force_angle_margin
+from hylos_posture.model.statics import centre_of_mass
+from hylos_posture.model.velocity import platform_velocity_from_joint_rates
+from hylos_posture.nodes.common import (
+    ERROR,
+    QOS,
+    WARN,
+    Diagnostics,
+    JointIndex,
+    JointStateWriter,
+    ParameterTable,
+    StampedBuffer,
+    all_finite,
+    declare_geometry,
+    finite_number,
+    run_nodes,
+    stamp_ns,
+)
+
+GRAVITY = 9.80665
+
+# Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
+STABILITY_NAMES = (
+    'force_angle_margin',                      # rad, min over the support edges; <= 0 tips
+    'slope_angle', 'slope_direction',          # eta_s, theta_s of the contact plane (rad)
+    'longitudinal_slope',                      # psi' of eq. 34 (rad)
+    *(f'in_contact_{leg}' for leg in LEGS),    # 1 in contact, 0 lifted
+    *(f'normal_force_{leg}' for leg in LEGS),  # N along the contact normal
+    'odometry_residual',                       # m/s, rolling-constraint misfit of odometry
+)
+
+
+def plane_quaternion(normal: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) of the smallest rotation taking z onto ``normal`` (the contact_plane
+    orientation: its z axis is the plane normal)."""
+    q = np.array([-normal[1], normal[0], 0.0, 1.0 + normal[2]])
+    norm = np.linalg.norm(q)
+    return np.array([1.0, 0.0, 0.0, 0.0]) if norm < 1e-9 else q / norm
+
+
+@dataclass(frozen=True)
+class EstimatorOutput:
+    """Everything the estimator knows at one stamp."""
+
+    estimate: PostureEstimate
+    posture_rate: np.ndarray       # (7,) filtered d pi / dt
+    position: np.ndarray           # (3,) odom position of G
+    attitude: np.ndarray           # (3,) roll, pitch, odometric yaw
+    linear_velocity: np.ndarray    # (3,) of G in base_link
+    angular_velocity: np.ndarray   # (3,) gyro, base_link
+    margin: float                  # force-angle stability margin (rad)
+    in_contact: np.ndarray         # (4,) bool
+    normal_forces: np.ndarray      # (4,) N
+    odometry_residual: float
+
+
+class StateEstimatorCore:
+    """The estimator without ROS: direct kinematics, pi_dot filter, odometry, margin.
+
+    Odometry (end of sec. 4.4): the least-squares platform twist that explains the
+    measured joint rates under rolling without slip, with the angular rates taken from the
+    gyro (phi_dot = T_phi^-1 omega), integrated in 3D by the trapezoid rule.
+    """
+
+    def __init__(self, geometry: Geometry, rate_time_constant: float = 0.03,
+                 contact_threshold: float = 3.0, max_step: float = 0.5):
+        self.geometry = geometry
+        self.rate_time_constant = rate_time_constant
+        self.contact_threshold = contact_threshold
+        self.max_step = max_step
+        self.reset()
+
+    def reset(self) -> None:
+        self._stamp = None
+        self._posture = None
+        self._posture_rate = np.zeros(7)
+        self.position = np.zeros(3)
+        self.yaw = 0.0
+        self._world_velocity = np.zeros(3)
+        self._yaw_rate = 0.0
+
+    def update(self, stamp: int, joint_position: np.ndarray, joint_velocity: np.ndarray,
+               roll: float, pitch: float, gyro: np.ndarray,
+               forces: np.ndarray | None = None) -> EstimatorOutput:
+        """One estimate from the 16 joint values (JOINT_NAMES order), the inclinometer's
+        roll and pitch, the gyro (base_link) and the contact forces (4,3, base_link)."""
+        legs = joint_position.reshape(4, 4)
+        alpha, beta, gamma = legs[:, 0], legs[:, 1], legs[:, 2]
+        estimate = direct_kinematics(self.geometry, roll, pitch, alpha, beta, gamma)
+        posture = np.asarray(estimate.posture, dtype=float)
+
+        dt = None if self._stamp is None else (stamp - self._stamp) * 1e-9
+        fresh = dt is None or dt > self.max_step
+        if fresh:
+            self._posture_rate = np.zeros(7)
+        else:
+            blend = dt / (self.rate_time_constant + dt)
+            self._posture_rate += blend * ((posture - self._posture) / dt - self._posture_rate)
+
+        # Angular rates from the gyro (eq. 4); only rho_dot comes from the joint rates.
+        try:
+            phi_dot = np.linalg.solve(t_phi(roll, pitch), gyro)
+        except np.linalg.LinAlgError:
+            phi_dot = np.zeros(3)
+        configuration = Configuration(roll=roll, pitch=pitch, alpha=alpha, beta=beta,
+                                      gamma=gamma, normals=estimate.normals)
+        x_dot, residual = _platform_velocity(self.geometry, configuration, joint_velocity,
+                                             phi_dot)
+        cy, sy = np.cos(self.yaw), np.sin(self.yaw)
+        world_velocity = np.array([cy * x_dot[0] - sy * x_dot[1],
+                                   sy * x_dot[0] + cy * x_dot[1], x_dot[2]])
+        if not fresh:
+            self.position = self.position + 0.5 * dt * (world_velocity + self._world_velocity)
+            self.yaw += 0.5 * dt * (phi_dot[2] + self._yaw_rate)
+        self._world_velocity, self._yaw_rate = world_velocity, float(phi_dot[2])
+        linear_velocity = rotation_matrix(roll, pitch).T @ x_dot[:3]
+
+        if forces is None:
+            normal_forces = np.full(4, np.nan)
+            in_contact = np.ones(4, dtype=bool)
+        else:
+            normal_forces = np.einsum('ij,ij->i', forces, estimate.normals)
+            in_contact = normal_forces > self.contact_threshold
+        margin = self._margin(roll, pitch, alpha, beta, estimate.contact_points, in_contact)
+
+        self._stamp, self._posture = stamp, posture
+        return EstimatorOutput(
+            estimate=estimate, posture_rate=self._posture_rate.copy(),
+            position=self.position.copy(), attitude=np.array([roll, pitch, self.yaw]),
+            linear_velocity=linear_velocity, angular_velocity=np.asarray(gyro, float),
+            margin=margin, in_contact=in_contact,
+            normal_forces=np.nan_to_num(normal_forces, nan=0.0),
+            odometry_residual=residual)
+
+    def _margin(self, roll, pitch, alpha, beta, contact_points, in_contact) -> float:
+        """Force-angle margin (Papadopoulos and Rey 2000) of gravity on the whole-robot COM
+        over the polygon of the wheels in contact; 0 with fewer than three."""
+        if np.count_nonzero(in_contact) < 3:
+            return 0.0
+        com = centre_of_mass(self.geometry, alpha, beta)
+        weight = rotation_matrix(roll, pitch).T @ np.array(
+            [0.0, 0.0, -self.geometry.total_mass * GRAVITY])
+        result = force_angle_margin(contact_points[in_contact], com, weight)
+        return float(result.margin_rad)
+
+
+def _platform_velocity(geometry, configuration, joint_velocity, phi_dot):
+    result = platform_velocity_from_joint_rates(geometry, configuration, joint_velocity,
+                                                phi_dot=phi_dot)
+    if isinstance(result, tuple):
+        x_dot, residual = result
+    else:
+        x_dot, residual = result.x_dot, result.residual
+    return np.asarray(x_dot, dtype=float), float(residual)
+
+
+class StateEstimator(Node):
+    """ROS adapter of :class:`StateEstimatorCore` (lock-step join on the stamp)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('state_estimator', **kwargs)
+        self.geometry = declare_geometry(self)
+        self.diagnostics = Diagnostics(self)
+        self.core = StateEstimatorCore(self.geometry)
+        self._odom = Odometry()
+        self.params = ParameterTable(self, self._apply_parameters)
+        p = self.params
+        p.add('use_contact_forces', True,
+              'wait for the four contact_forces/* of each stamp; false: no force sensors, '
+              'every wheel assumed in contact')
+        p.add('sync_tolerance', 0.0, 'max stamp difference (s) between joint_states and the '
+              'imu / contact forces it is paired with', finite_number(0.0, 0.1),
+              low=0.0, high=0.1)
+        p.add('posture_rate_time_constant', 0.03, 'low-pass time constant (s) of the pi_dot '
+              'estimate', finite_number(0.0, 10.0), low=0.0, high=10.0)
+        p.add('contact_force_threshold', 3.0, 'normal force (N) below which a wheel is '
+              'flagged out of contact', finite_number(0.0, 1000.0), low=0.0, high=1000.0)
+        p.add('max_step', 0.5, 'a stamp gap (s) above which pi_dot restarts and odometry '
+              'does not integrate across', finite_number(0.0, 10.0, open_low=True),
+              low=0.0, high=10.0)
+        p.add('odom_frame', 'odom', 'frame of the odometry pose')
+        p.add('base_frame', 'base_link', 'child frame of the odometry')
+        p.start()
+
+        self._joints = JointIndex(JOINT_NAMES)
+        self._pending = {}
+        self._last_stamp = None
+        self._imu = StampedBuffer()
+        self._forces = [StampedBuffer() for _ in LEGS]
+
+        self._posture_writer = JointStateWriter(POSTURE_NAMES, 'base_link')
+        self._stability_writer = JointStateWriter(STABILITY_NAMES, 'base_link', velocity=False)
+        self._plane = PoseStamped()
+        self._plane.header.frame_id = 'base_link'
+
+        self.posture_pub = self.create_publisher(JointState, 'posture', QOS)
+        self.plane_pub = self.create_publisher(PoseStamped, 'contact_plane', QOS)
+        self.odom_pub = self.create_publisher(Odometry, 'odom', QOS)
+        self.stability_pub = self.create_publisher(JointState, 'stability_margin', QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS)
+        self.create_subscription(Imu, 'imu', self._on_imu, QOS)
+        for i, leg in enumerate(LEGS):
+            self.create_subscription(WrenchStamped, f'contact_forces/{leg}',
+                                     lambda msg, i=i: self._on_force(i, msg), QOS)
+        self.diagnostics.values['processed'] = 0
+
+    def _apply_parameters(self, values: dict) -> None:
+        self.core.rate_time_constant = float(values['posture_rate_time_constant'])
+        self.core.contact_threshold = float(values['contact_force_threshold'])
+        self.core.max_step = float(values['max_step'])
+        self._tolerance = int(round(float(values['sync_tolerance']) * 1e9))
+        self._use_forces = bool(values['use_contact_forces'])
+        self._odom.header.frame_id = str(values['odom_frame'])
+        self._odom.child_frame_id = str(values['base_frame'])
+
+    # -- inputs --------------------------------------------------------------------------
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
+                self.plane_pub.publish(self._plane)
+                self.posture_pub.publish(self._posture_writer.msg)
+                self.odom_pub.publish(self._odom)
+                self.stability_pub.publish(self._stability_writer.msg)
+            else:
+                self.diagnostics.reject('out_of_order', f'joint_states stamp {stamp} ns')
+            return
+        try:
+            position, velocity = self._joints.read(msg)
+        except ValueError as error:
+            self.diagnostics.reject('bad_joint_states', str(error))
+            return
+        self._pending[stamp] = (msg.header.stamp, position, velocity)
+        if len(self._pending) > 8:
+            oldest = min(self._pending)
+            del self._pending[oldest]
+            self.diagnostics.reject('unpaired', f'joint_states {oldest} ns had no imu/forces')
+        self._process()
+
+    def _on_imu(self, msg: Imu) -> None:
+        q = msg.orientation
+        gyro = np.array([msg.angular_velocity.x, msg.angular_velocity.y,
+                         msg.angular_velocity.z])
+        try:
+            rpy = rpy_from_quaternion(np.array([q.x, q.y, q.z, q.w]))
+        except ValueError as error:
+            self.diagnostics.reject('bad_imu', str(error))
+            return
+        if not all_finite(gyro, rpy):
+            self.diagnostics.reject('bad_imu', 'non-finite angular velocity')
+            return
+        if not self._imu.add(stamp_ns(msg.header.stamp), (rpy[0], rpy[1], gyro)):
+            self.diagnostics.reject('out_of_order', 'imu stamp')
+            return
+        if self._pending:
+            self._process()
+
+    def _on_force(self, leg: int, msg: WrenchStamped) -> None:
+        f = msg.wrench.force
+        force = np.array([f.x, f.y, f.z])
+        if not np.isfinite(force).all():
+            self.diagnostics.reject('bad_contact_force', f'{LEGS[leg]}: non-finite')
+            return
+        if not self._forces[leg].add(stamp_ns(msg.header.stamp), force):
+            self.diagnostics.reject('out_of_order', f'contact_forces/{LEGS[leg]} stamp')
+            return
+        if self._pending:
+            self._process()
+
+    def _process(self) -> None:
+        """Estimate every pending stamp whose imu (and forces) are in, oldest first."""
+        for stamp in sorted(self._pending):
+            imu = self._imu.find(stamp, self._tolerance)
+            if imu is None:
+                continue
+            forces = None
+            if self._use_forces:
+                found = [buffer.find(stamp, self._tolerance) for buffer in self._forces]
+                if any(force is None for force in found):
+                    continue
+                forces = np.array(found)
+            stamp_msg, position, velocity = self._pending.pop(stamp)
+            for older in [s for s in self._pending if s < stamp]:
+                del self._pending[older]
+                self.diagnostics.reject('unpaired', f'joint_states {older} ns skipped')
+            self._estimate(stamp, stamp_msg, position, velocity, imu, forces)
+
+    def _estimate(self, stamp, stamp_msg, position, velocity, imu, forces) -> None:
+        roll, pitch, gyro = imu
+        try:
+            out = self.core.update(stamp, position, velocity, roll, pitch, gyro, forces)
+        except (ValueError, np.linalg.LinAlgError) as error:
+            self.diagnostics.reject('estimation_failed', str(error))
+            return
+        estimate = out.estimate
+        if not all_finite(estimate.posture, estimate.plane_normal, estimate.plane_centroid,
+                          out.posture_rate):
+            self.diagnostics.reject('estimation_failed', 'non-finite posture')
+            return
+        self._last_stamp = stamp
+        self._publish_plane(stamp_msg, estimate)
+        writer = self._posture_writer
+        writer.position[:] = estimate.posture
+        writer.velocity[:] = out.posture_rate
+        self.posture_pub.publish(writer.stamped(stamp_msg))
+        self._publish_odom(stamp_msg, out)
+        self._publish_stability(stamp_msg, out)
+        self._update_diagnostics(out)
+
+    # -- outputs -------------------------------------------------------------------------
+
+    def _publish_plane(self, stamp_msg, estimate) -> None:
+        plane = self._plane
+        plane.header.stamp = stamp_msg
+        c = estimate.plane_centroid
+        plane.pose.position.x, plane.pose.position.y, plane.pose.position.z = (
+            float(c[0]), float(c[1]), float(c[2]))
+        q = plane_quaternion(np.asarray(estimate.plane_normal, dtype=float))
+        o = plane.pose.orientation
+        o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+        self.plane_pub.publish(plane)
+
+    def _publish_odom(self, stamp_msg, out: EstimatorOutput) -> None:
+        if not all_finite(out.position, out.attitude, out.linear_velocity):
+            self.diagnostics.reject('odometry_failed', 'non-finite odometry')
+            return
+        odom = self._odom
+        odom.header.stamp = stamp_msg
+        p = odom.pose.pose.position
+        p.x, p.y, p.z = (float(v) for v in out.position)
+        q = quaternion_from_rpy(*out.attitude)
+        o = odom.pose.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in q)
+        lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
+        lin.x, lin.y, lin.z = (float(v) for v in out.linear_velocity)
+        ang.x, ang.y, ang.z = (float(v) for v in out.angular_velocity)
+        self.odom_pub.publish(odom)
+
+    def _publish_stability(self, stamp_msg, out: EstimatorOutput) -> None:
+        estimate = out.estimate
+        eta, theta = float(estimate.slope_angle), float(estimate.slope_direction)
+        values = np.concatenate((
+            [out.margin, eta, theta, np.arcsin(np.clip(np.cos(theta) * np.sin(eta), -1, 1))],
+            out.in_contact.astype(float), out.normal_forces, [out.odometry_residual]))
+        writer = self._stability_writer
+        writer.position[:] = np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0)
+        self.stability_pub.publish(writer.stamped(stamp_msg))
+
+    def _update_diagnostics(self, out: EstimatorOutput) -> None:
+        diagnostics = self.diagnostics
+        diagnostics.values['processed'] += 1
+        diagnostics.values['force_angle_margin'] = f'{out.margin:.3f}'
+        lifted = [leg for leg, c in zip(LEGS, out.in_contact, strict=True) if not c]
+        diagnostics.condition('contact', WARN if lifted else None,
+                              f'wheels out of contact: {", ".join(lifted)}')
+        diagnostics.condition('margin', ERROR if out.margin <= 0.0 else None,
+                              f'tipping: force-angle margin {out.margin:.3f} rad')
+
+
+def main(args=None):
+    run_nodes([StateEstimator], args=args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,18 @@
+"""The four control nodes in one process and one executor (DESIGN.md section 5): the same
+classes as the separate executables, no code change, one hop of DDS less per message."""
+
+from hylos_posture.nodes.common import run_nodes
+from hylos_posture.nodes.inverse_velocity_solver import InverseVelocitySolver
+from hylos_posture.nodes.posture_controller import PostureController
+from hylos_posture.nodes.state_estimator import StateEstimator
+from hylos_posture.nodes.trajectory_controller import TrajectoryController
+
+NODES = (StateEstimator, PostureController, TrajectoryController, InverseVelocitySolver)
+
+
+def main(args=None):
+    run_nodes(NODES, args=args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,303 @@
+"""Trajectory controller: the horizontal motion x_t = (x, y, theta) of the platform
+(sec. 4.4, Fig. 14), published as ``cmd_vel``.
+
+On each ``odom`` stamped t_k it samples the ``reference_path`` at t_k (pose stamps are
+absolute stamp times; a path with all-zero stamps is timed at ``path_speed`` from its
+arrival) and publishes ``cmd_vel`` and ``tracking_error`` stamped t_k:
+
+- ``open_loop``: the paper's controller, the time derivative of the reference, turned into
+  the yaw-aligned frame with the reference heading (it never reads odom, so it drifts
+  like Fig. 18);
+- ``closed_loop``: the same feed-forward plus feedback on the along-track, cross-track
+  and heading errors of the omnidirectional base, which removes that drift.
+
+Without a path it publishes the constant velocity of its parameters; after the last pose
+it stops.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from hylos_posture.model.rotations import rpy_from_quaternion
+from hylos_posture.nodes.common import (
+    QOS,
+    Diagnostics,
+    JointStateWriter,
+    ParameterTable,
+    finite_number,
+    finite_vector,
+    one_of,
+    run_nodes,
+    stamp_ns,
+)
+
+MODES = ('open_loop', 'closed_loop')
+# Named values of ``tracking_error`` (sensor_msgs/JointState, position field).
+ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
+
+
+def wrap_angle(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True, eq=False)
+class ReferencePath:
+    """A timed reference x_t(t): times (n,) in seconds of stamp time, xy (n,2), yaw (n,)
+    unwrapped so that interpolation turns the short way."""
+
+    times: np.ndarray
+    xy: np.ndarray
+    yaw: np.ndarray
+
+    @classmethod
+    def make(cls, times, xy, yaw) -> 'ReferencePath':
+        times = np.asarray(times, dtype=float)
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        yaw = np.unwrap(np.asarray(yaw, dtype=float))
+        if times.ndim != 1 or len(times) == 0 or len(xy) != len(times) or len(yaw) != len(times):
+            raise ValueError('a path needs matching times, positions and headings')
+        if not (np.isfinite(times).all() and np.isfinite(xy).all() and np.isfinite(yaw).all()):
+            raise ValueError('path values must be finite')
+        if np.any(np.diff(times) <= 0.0):
+            raise ValueError('pose stamps must increase strictly')
+        return cls(times, xy, yaw)
+
+    @classmethod
+    def timed(cls, start: float, xy, yaw, speed: float, yaw_rate: float) -> 'ReferencePath':
+        """Time an untimed path: each segment takes the longer of distance / speed and
+        heading change / yaw_rate."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        yaw = np.unwrap(np.asarray(yaw, dtype=float))
+        durations = np.maximum(np.linalg.norm(np.diff(xy, axis=0), axis=1) / speed,
+                               np.abs(np.diff(yaw)) / yaw_rate)
+        durations = np.maximum(durations, 1e-3)
+        return cls.make(start + np.concatenate(([0.0], np.cumsum(durations))), xy, yaw)
+
+    def same_as(self, other: 'ReferencePath | None') -> bool:
+        return (other is not None and other.times.shape == self.times.shape
+                and np.array_equal(other.times, self.times)
+                and np.array_equal(other.xy, self.xy) and np.array_equal(other.yaw, self.yaw))
+
+    def sample(self, t: float):
+        """(position (2,), yaw, velocity (2,), yaw_rate) of the reference at t; it holds the
+        first pose before the start and the last one after the end."""
+        times = self.times
+        if t <= times[0] or len(times) == 1:
+            return self.xy[0].copy(), float(self.yaw[0]), np.zeros(2), 0.0
+        if t >= times[-1]:
+            return self.xy[-1].copy(), float(self.yaw[-1]), np.zeros(2), 0.0
+        j = int(np.searchsorted(times, t, side='right')) - 1
+        span = times[j + 1] - times[j]
+        s = (t - times[j]) / span
+        dxy = self.xy[j + 1] - self.xy[j]
+        dyaw = self.yaw[j + 1] - self.yaw[j]
+        return (self.xy[j] + s * dxy, float(self.yaw[j] + s * dyaw), dxy / span,
+                float(dyaw / span))
+
+
+@dataclass(frozen=True)
+class TrajectoryCommand:
+    """cmd_vel (vx, vy in the yaw-aligned frame, yaw rate) and the tracking errors."""
+
+    velocity: np.ndarray            # (3,)
+    errors: np.ndarray              # along, cross, heading, distance, progress
+    state: str                      # idle | waiting | tracking | finished
+
+
+class TrajectoryControllerCore:
+    """Reference sampling and the open / closed loop laws, without ROS."""
+
+    def __init__(self):
+        self.mode = 'closed_loop'
+        self.gains = np.array([1.0, 2.0, 2.0])        # along, cross (1/s), heading (1/s)
+        self.max_linear = 0.5
+        self.max_yaw_rate = 1.0
+        self.constant_velocity = np.zeros(3)
+        self.path: ReferencePath | None = None
+
+    def set_path(self, path: ReferencePath | None) -> bool:
+        """Take a new reference; False (tracking goes on) if it is the current one."""
+        if path is not None and path.same_as(self.path):
+            return False
+        self.path = path
+        return True
+
+    def command(self, t: float, pose: np.ndarray | None = None) -> TrajectoryCommand:
+        """The command at stamp time t (s) given the odometric pose (x, y, yaw)."""
+        path = self.path
+        if path is None:
+            return TrajectoryCommand(self.constant_velocity.copy(), np.zeros(5), 'idle')
+        p_ref, yaw_ref, v_ref, w_ref = path.sample(t)
+        duration = path.times[-1] - path.times[0]
+        progress = 1.0 if duration <= 0.0 else float(
+            np.clip((t - path.times[0]) / duration, 0.0, 1.0))
+        state = ('waiting' if t < path.times[0] else
+                 'finished' if t >= path.times[-1] else 'tracking')
+        errors = np.zeros(5)
+        errors[4] = progress
+        if pose is not None:
+            c, s = math.cos(yaw_ref), math.sin(yaw_ref)
+            d = p_ref - pose[:2]
+            errors[:4] = (c * d[0] + s * d[1], -s * d[0] + c * d[1],
+                          wrap_angle(yaw_ref - pose[2]), math.hypot(d[0], d[1]))
+        if state != 'tracking':
+            return TrajectoryCommand(np.zeros(3), errors, state)
+        if self.mode == 'closed_loop' and pose is not None:
+            c, s = math.cos(yaw_ref), math.sin(yaw_ref)
+            along, cross = self.gains[0] * errors[0], self.gains[1] * errors[1]
+            v_world = v_ref + np.array([c * along - s * cross, s * along + c * cross])
+            yaw_rate = w_ref + self.gains[2] * errors[2]
+            heading = pose[2]
+        else:
+            v_world, yaw_rate, heading = v_ref, w_ref, yaw_ref
+        c, s = math.cos(heading), math.sin(heading)
+        velocity = np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1],
+                             yaw_rate])
+        speed = math.hypot(velocity[0], velocity[1])
+        if speed > self.max_linear:
+            velocity[:2] *= self.max_linear / speed
+        velocity[2] = float(np.clip(velocity[2], -self.max_yaw_rate, self.max_yaw_rate))
+        return TrajectoryCommand(velocity, errors, state)
+
+
+class TrajectoryController(Node):
+    """ROS adapter of :class:`TrajectoryControllerCore`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('trajectory_controller', **kwargs)
+        self.diagnostics = Diagnostics(self)
+        self.core = TrajectoryControllerCore()
+        self.params = ParameterTable(self, self._apply_parameters)
+        p = self.params
+        p.add('mode', 'closed_loop', 'open_loop (differentiate the reference, the paper) or '
+              'closed_loop (feed-forward + feedback on odom)', one_of(*MODES))
+        p.add('gains', [1.0, 2.0, 2.0], 'closed-loop gains (1/s) on the along-track, '
+              'cross-track and heading errors', _gains)
+        p.add('max_linear_speed', 0.5, 'limit of |(vx, vy)| (m/s)',
+              finite_number(0.0, 5.0, open_low=True), low=0.0, high=5.0)
+        p.add('max_yaw_rate', 1.0, 'limit of |yaw rate| (rad/s)',
+              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
+        p.add('constant_velocity', [0.0, 0.0, 0.0], 'cmd_vel (vx, vy m/s, yaw rate rad/s) '
+              'published while no path is loaded', finite_vector(3))
+        p.add('path_speed', 0.1, 'speed (m/s) that times a path whose pose stamps are all '
+              'zero', finite_number(0.0, 5.0, open_low=True), low=0.0, high=5.0)
+        p.add('path_yaw_rate', 0.3, 'yaw rate (rad/s) that times the turns of such a path',
+              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
+        p.add('odom_frame', 'odom', 'frame the reference path must be given in')
+        p.start()
+
+        self._last_stamp = None
+        self._untimed = None
+        self._cmd = TwistStamped()
+        self._cmd.header.frame_id = 'base_footprint'
+        self._errors = JointStateWriter(ERROR_NAMES, 'odom', velocity=False)
+        self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', QOS)
+        self.error_pub = self.create_publisher(JointState, 'tracking_error', QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, QOS)
+        self.create_subscription(Path, 'reference_path', self._on_path, QOS)
+        self.diagnostics.values['state'] = 'idle'
+
+    def _apply_parameters(self, values: dict) -> None:
+        core = self.core
+        core.mode = values['mode']
+        core.gains = np.array(values['gains'], dtype=float)
+        core.max_linear = float(values['max_linear_speed'])
+        core.max_yaw_rate = float(values['max_yaw_rate'])
+        core.constant_velocity = np.array(values['constant_velocity'], dtype=float)
+        self._path_speed = float(values['path_speed'])
+        self._path_yaw_rate = float(values['path_yaw_rate'])
+        self._odom_frame = values['odom_frame']
+
+    def _on_path(self, msg: Path) -> None:
+        if msg.header.frame_id not in ('', self._odom_frame):
+            self.diagnostics.reject('bad_path', f'frame {msg.header.frame_id!r}, expected '
+                                    f'{self._odom_frame!r}')
+            return
+        if not msg.poses:
+            self.core.set_path(None)
+            self._untimed = None
+            self.get_logger().info('empty reference_path: tracking cancelled')
+            return
+        try:
+            times = np.array([stamp_ns(p.header.stamp) * 1e-9 for p in msg.poses])
+            xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses])
+            yaw = np.array([rpy_from_quaternion(np.array(
+                [p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+                 p.pose.orientation.w]))[2] for p in msg.poses])
+            if not np.isfinite(xy).all():
+                raise ValueError('non-finite position')
+            if np.all(times == 0.0):
+                untimed = (xy, np.unwrap(yaw))
+                same = (self._untimed is not None and self.core.path is not None
+                        and all(np.array_equal(a, b) for a, b in zip(
+                            untimed, self._untimed, strict=True)))
+                if same:
+                    return
+                self._untimed = untimed
+                if self._last_stamp is None:  # timed from the first odom stamp
+                    self.core.set_path(None)
+                    return
+                path = ReferencePath.timed(self._last_stamp * 1e-9, xy, yaw,
+                                           self._path_speed, self._path_yaw_rate)
+            else:
+                path = ReferencePath.make(times, xy, yaw)
+                self._untimed = None
+        except ValueError as error:
+            self.diagnostics.reject('bad_path', str(error))
+            return
+        if self.core.set_path(path):
+            self.get_logger().info(f'tracking a path of {len(path.times)} poses, '
+                                   f'{path.times[-1] - path.times[0]:.2f} s')
+
+    def _on_odom(self, msg: Odometry) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
+                self.cmd_pub.publish(self._cmd)
+                self.error_pub.publish(self._errors.msg)
+            else:
+                self.diagnostics.reject('out_of_order', f'odom stamp {stamp} ns')
+            return
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        try:
+            yaw = rpy_from_quaternion(np.array([o.x, o.y, o.z, o.w]))[2]
+        except ValueError as error:
+            self.diagnostics.reject('bad_odom', str(error))
+            return
+        pose = np.array([p.x, p.y, yaw])
+        if not np.isfinite(pose).all():
+            self.diagnostics.reject('bad_odom', 'non-finite pose')
+            return
+        if self._untimed is not None and self.core.path is None:
+            self.core.set_path(ReferencePath.timed(stamp * 1e-9, *self._untimed,
+                                                   self._path_speed, self._path_yaw_rate))
+        self._last_stamp = stamp
+        result = self.core.command(stamp * 1e-9, pose)
+        velocity = result.velocity if np.isfinite(result.velocity).all() else np.zeros(3)
+        cmd = self._cmd
+        cmd.header.stamp = msg.header.stamp
+        cmd.twist.linear.x, cmd.twist.linear.y = float(velocity[0]), float(velocity[1])
+        cmd.twist.angular.z = float(velocity[2])
+        self.cmd_pub.publish(cmd)
+        self._errors.position[:] = np.nan_to_num(result.errors)
+        self.error_pub.publish(self._errors.stamped(msg.header.stamp))
+        self.diagnostics.values['state'] = result.state
+        self.diagnostics.values['cross_track'] = f'{result.errors[1]:.4f}'
+
+
+def _gains(value):
+    return finite_vector(3, nonnegative=True)(value)
+
+
+def main(args=None):
+    run_nodes([TrajectoryController], args=args)
+
+
+if __name__ == '__main__':
+    main()
