@@ -1,0 +1,558 @@
+"""The ``sim_bridge`` node: the simulated Hylos behind the hardware topics (DESIGN.md 4-6).
+
+It wraps a :class:`~hylos_sim_bridge.world.HylosWorld` and serves what a real Hylos
+driver serves (``joint_states``, ``imu``, ``contact_forces/{leg}``, ``joint_commands``)
+plus ``clock``, ``ground_truth/odom``, ``ground_truth/wheel_slip``, ``robot_description``
+(transient local) and ``diagnostics``.
+
+Modes (section 5). ``lockstep``: publish the sensors stamped t_k, wait for a
+``joint_commands`` stamped t_k (at most ``step_timeout`` wall seconds, then warn and hold
+the last command), apply it and step the physics to t_k+1. At start t_0 is republished
+until the first command stamped t_0 arrives or ``startup_timeout`` passes. ``realtime``:
+step at wall-clock pace and apply each command when it arrives; a command older than
+``command_timeout`` stops the legs and wheels. The node is event driven (a subscription
+and a steady wall-clock timer), so it runs in its own process or in a shared executor.
+"""
+
+import math
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from hylos_posture.model.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
+from hylos_posture.model.rotations import quaternion_from_rpy
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+
+from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS, TERRAINS, make_terrain
+from hylos_sim_bridge.urdf import robot_urdf
+from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
+
+MODES = ('lockstep', 'realtime')
+TIMER_PERIOD = 0.02          # wall seconds between time-out checks
+REPUBLISH_PERIOD = 0.1       # wall seconds between repeats of t_0 at start-up
+LOG_THROTTLE = 2.0           # wall seconds between two log lines of one kind
+TIP_OVER_ANGLE = math.radians(60.0)
+UNKNOWN_YAW_VARIANCE = 1.0e6
+NANO = 1_000_000_000
+GEOMETRY_KEYS = (
+    'geometry.lx', 'geometry.ly', 'geometry.l1', 'geometry.l2', 'geometry.wheel_radius',
+    'geometry.wheel_width', 'mass.platform', 'mass.link1', 'mass.link2', 'mass.wheel',
+    'nominal.alpha', 'nominal.beta', 'limits.alpha_min', 'limits.alpha_max',
+    'limits.beta_min', 'limits.beta_max', 'limits.steer_min', 'limits.steer_max',
+    'limits.leg_rate', 'limits.wheel_rate', 'limits.steer_rate', 'limits.leg_effort',
+    'limits.wheel_effort', 'limits.steer_effort')
+_STEER = np.arange(2, 16, 4)
+_RATE_JOINTS = np.sort(np.concatenate((np.arange(0, 16, 4), np.arange(1, 16, 4),
+                                       np.arange(3, 16, 4))))
+
+
+# Every terrain parameter is one ROS parameter terrain.<key> (the union over terrains),
+# unset by default so that each terrain keeps its own default.
+TERRAIN_KEYS = {}
+for _defaults in TERRAIN_DEFAULTS.values():
+    for _key, _value in _defaults.items():
+        TERRAIN_KEYS.setdefault(_key, type(_value))
+UNSET = {float: math.nan, int: -1, str: ''}
+
+
+def _unset(value) -> bool:
+    if isinstance(value, float):
+        return math.isnan(value)
+    return value == UNSET[type(value)]
+
+
+def _float_range(low: float, high: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * NANO + stamp.nanosec
+
+
+def parse_command(msg: JointState) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+    """(rates (16,), steering angles (4,), '') of a valid ``joint_commands`` message, or
+    (None, None, reason). Velocity is needed for alpha, beta and the wheels, position
+    for the steering joints; the other field may hold anything, NaN included."""
+    names = list(msg.name)
+    if len(names) != 16 or set(names) != set(JOINT_NAMES):
+        unknown = sorted(set(names) - set(JOINT_NAMES))
+        missing = sorted(set(JOINT_NAMES) - set(names))
+        if unknown:
+            return None, None, f'unknown joint names {unknown}'
+        if missing:
+            return None, None, f'missing joints {missing}'
+        return None, None, f'duplicate joint names in {names}'
+    if len(msg.velocity) != 16 or len(msg.position) != 16:
+        return None, None, (f'wrong lengths: {len(names)} names, {len(msg.position)} '
+                            f'positions, {len(msg.velocity)} velocities (need 16 each)')
+    order = [names.index(name) for name in JOINT_NAMES] if names != list(JOINT_NAMES) \
+        else slice(None)
+    velocity = np.asarray(msg.velocity, dtype=float)[order]
+    position = np.asarray(msg.position, dtype=float)[order]
+    rates = velocity.copy()
+    rates[_STEER] = 0.0
+    if not np.all(np.isfinite(velocity[_RATE_JOINTS])):
+        bad = [JOINT_NAMES[i] for i in _RATE_JOINTS if not math.isfinite(velocity[i])]
+        return None, None, f'non-finite velocity for {bad}'
+    steer = position[_STEER]
+    if not np.all(np.isfinite(steer)):
+        bad = [JOINT_NAMES[i] for i in _STEER if not math.isfinite(position[i])]
+        return None, None, f'non-finite position for {bad}'
+    return rates, steer, ''
+
+
+class SimBridge(Node):
+    """The simulated robot's driver node (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('sim_bridge', **kwargs)
+        self._declare_parameters()
+        p = self._read_start_parameters()
+        self.mode = p['mode']
+        self.geometry = p['geometry']
+        self.world = HylosWorld(self.geometry, p['terrain'], p['physics_rate'], p['friction'],
+                                p['noise'], p['seed'], gui=p['gui'])
+        self.world.spawn(p['start_x'], p['start_y'], p['start_yaw'])
+        self.substeps = int(round(p['physics_rate'] / p['control_rate']))
+        self.period_ns = int(round(NANO / p['control_rate']))
+        self.start_ns = int(round(p['start_time'] * NANO))
+        self.k = 0
+        self.odom_frame, self.base_frame = p['odom_frame'], p['base_frame']
+        self.yaw_known = p['imu_yaw_known']
+        self.noise = p['noise']
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._timeouts = {name: self.get_parameter(name).value for name in
+                          ('step_timeout', 'startup_timeout', 'command_timeout',
+                           'diagnostics_period')}
+
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_clock = self.create_publisher(ClockMsg, 'clock', qos)
+        self.pub_joints = self.create_publisher(JointState, 'joint_states', qos)
+        self.pub_imu = self.create_publisher(Imu, 'imu', qos)
+        self.pub_forces = [self.create_publisher(WrenchStamped, f'contact_forces/{leg}', qos)
+                           for leg in LEGS]
+        self.pub_odom = self.create_publisher(Odometry, 'ground_truth/odom', qos)
+        self.pub_slip = self.create_publisher(Float64MultiArray, 'ground_truth/wheel_slip', qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos)
+        self.pub_description = self.create_publisher(String, 'robot_description', latched)
+        self.pub_description.publish(String(data=robot_urdf(self.geometry)))
+        self._messages = self._make_messages()
+
+        self._rates = np.zeros(16)
+        self._steer = np.zeros(4)
+        self._last_command_ns = None
+        self._accepted = 0
+        self._rejected = 0
+        self._step_timeouts = 0
+        self._last_rejection = ''
+        self._recent_problem = False
+        self._log_times = {}
+        self._started = self.mode == 'realtime'
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wall_start = time.monotonic()
+        self._published_at = time.monotonic()
+        self._last_republish = time.monotonic()
+        self._last_diag_ns = None
+        self._last_extra_diag = 0.0
+        self._rtf_mark = (time.monotonic(), self.start_ns)
+        self._rtf = 0.0
+
+        self.create_subscription(JointState, 'joint_commands', self._on_command, qos)
+        period = TIMER_PERIOD if self.mode == 'lockstep' else self.period_ns / NANO
+        self.timer = self.create_timer(period, self._on_timer, clock=self._wall)
+        self._publish_step()
+        self.get_logger().info(
+            f'{self.mode} on terrain {p["terrain"].name!r}, physics {p["physics_rate"]:g} Hz, '
+            f'control {p["control_rate"]:g} Hz, spawned at ({p["start_x"]:g}, '
+            f'{p["start_y"]:g}, yaw {p["start_yaw"]:g})')
+
+    # -- parameters -------------------------------------------------------------------
+
+    def _declare(self, name, value, description, read_only=True, ranges=None,
+                 integer_range=None, choices=None):
+        descriptor = ParameterDescriptor(description=description, read_only=read_only)
+        if ranges is not None:
+            descriptor.floating_point_range = _float_range(*ranges)
+        if integer_range is not None:
+            descriptor.integer_range = [IntegerRange(from_value=integer_range[0],
+                                                     to_value=integer_range[1], step=1)]
+        if choices:
+            descriptor.additional_constraints = f'one of: {", ".join(choices)}'
+        self.declare_parameter(name, value, descriptor)
+
+    def _declare_parameters(self) -> None:
+        d = self._declare
+        d('mode', 'lockstep', 'lockstep (wait for each command) or realtime',
+          choices=MODES)
+        d('physics_rate', 400.0, 'physics steps per simulated second, Hz', ranges=(100, 5000))
+        d('control_rate', 100.0, 'sensor and command rate, Hz; divides physics_rate',
+          ranges=(1, 1000))
+        d('start_time', 0.0, 'simulated time of the first step t_0, s', ranges=(0, 1e6))
+        d('step_timeout', 1.0, 'lockstep: wall seconds to wait for the command of a step',
+          read_only=False, ranges=(0.01, 60))
+        d('startup_timeout', 60.0, 'lockstep: wall seconds to hold t_0 for a first command',
+          read_only=False, ranges=(0.1, 3600))
+        d('command_timeout', 0.5, 'realtime: simulated seconds after which a command is '
+          'stale and the legs and wheels stop', read_only=False, ranges=(0.01, 60))
+        d('diagnostics_period', 1.0, 'simulated seconds between diagnostics',
+          read_only=False, ranges=(0.01, 60))
+        d('terrain.type', 'flat', 'terrain kind', choices=tuple(TERRAINS))
+        for key, kind in TERRAIN_KEYS.items():
+            users = ', '.join(name for name, defaults in TERRAIN_DEFAULTS.items()
+                              if key in defaults)
+            d(f'terrain.{key}', UNSET[kind], f'terrain parameter of {users} (docs/sim.md); '
+              f'{UNSET[kind]!r} = the terrain default')
+        d('friction.lateral', 1.0, 'wheel-ground Coulomb friction coefficient', ranges=(0, 5))
+        d('friction.rolling', 0.0, 'rolling friction coefficient (Bullet), m', ranges=(0, 1))
+        d('friction.spinning', 0.0, 'spinning friction coefficient (Bullet), m',
+          ranges=(0, 1))
+        d('start.x', 0.0, 'spawn x in odom, m', ranges=(-1e3, 1e3))
+        d('start.y', 0.0, 'spawn y in odom, m', ranges=(-1e3, 1e3))
+        d('start.yaw', 0.0, 'spawn yaw in odom, rad', ranges=(-10, 10))
+        d('seed', 0, 'seed of the sensor noise', integer_range=(0, 2 ** 31 - 1))
+        d('noise.attitude', 0.0, 'inclinometer roll and pitch noise (std), rad',
+          ranges=(0, 1))
+        d('noise.gyro', 0.0, 'gyro noise (std), rad/s', ranges=(0, 10))
+        d('noise.accel', 0.0, 'accelerometer noise (std), m/s^2', ranges=(0, 100))
+        d('noise.encoder_resolution', 0.0, 'encoder quantisation step (0: off), rad',
+          ranges=(0, 1))
+        d('noise.joint_velocity', 0.0, 'joint velocity noise (std), rad/s', ranges=(0, 10))
+        d('noise.contact_force', 0.0, 'contact force noise (std) per component, N',
+          ranges=(0, 100))
+        d('imu_yaw_known', False, 'publish the true yaw in imu (else yaw 0, huge variance)')
+        d('gui', False, 'open the PyBullet GUI')
+        d('odom_frame', 'odom', 'world frame id')
+        d('base_frame', 'base_link', 'platform frame id')
+        defaults = load_default_geometry()
+        flat = {
+            'geometry.lx': defaults.lx, 'geometry.ly': defaults.ly,
+            'geometry.l1': defaults.l1, 'geometry.l2': defaults.l2,
+            'geometry.wheel_radius': defaults.wheel_radius,
+            'geometry.wheel_width': defaults.wheel_width,
+            'mass.platform': defaults.mass_platform, 'mass.link1': defaults.mass_link1,
+            'mass.link2': defaults.mass_link2, 'mass.wheel': defaults.mass_wheel,
+            'nominal.alpha': defaults.alpha_nominal.tolist(),
+            'nominal.beta': defaults.beta_nominal.tolist(),
+            'limits.alpha_min': defaults.alpha_min.tolist(),
+            'limits.alpha_max': defaults.alpha_max.tolist(),
+            'limits.beta_min': defaults.beta_min.tolist(),
+            'limits.beta_max': defaults.beta_max.tolist(),
+            'limits.steer_min': defaults.steer_min, 'limits.steer_max': defaults.steer_max,
+            'limits.leg_rate': defaults.leg_rate, 'limits.wheel_rate': defaults.wheel_rate,
+            'limits.steer_rate': defaults.steer_rate,
+            'limits.leg_effort': defaults.leg_effort,
+            'limits.wheel_effort': defaults.wheel_effort,
+            'limits.steer_effort': defaults.steer_effort,
+        }
+        for key in GEOMETRY_KEYS:
+            d(key, flat[key], 'robot geometry, shared by every node (hylos.yaml /**)')
+
+    def _read_start_parameters(self) -> dict:
+        """Validated start-up parameters; raises ValueError naming the bad one."""
+        value = {name: self.get_parameter(name).value for name in self._parameters}
+        if value['mode'] not in MODES:
+            raise ValueError(f'mode must be one of {MODES}, got {value["mode"]!r}')
+        physics, control = value['physics_rate'], value['control_rate']
+        ratio = physics / control
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f'physics_rate {physics} must be a whole multiple of '
+                             f'control_rate {control}')
+        if physics < 240.0:
+            raise ValueError(f'physics_rate must be at least 240 Hz, got {physics}')
+        name = value['terrain.type']
+        if name not in TERRAINS:
+            raise ValueError(f'terrain.type must be one of {tuple(TERRAINS)}, got {name!r}')
+        # make_terrain rejects a parameter set that this terrain does not take.
+        terrain = make_terrain(name, {key: value[f'terrain.{key}'] for key in TERRAIN_KEYS
+                                      if not _unset(value[f'terrain.{key}'])})
+        return dict(
+            mode=value['mode'], physics_rate=physics, control_rate=control,
+            start_time=value['start_time'], terrain=terrain,
+            geometry=Geometry.from_parameters({key: value[key] for key in GEOMETRY_KEYS}),
+            friction=Friction(value['friction.lateral'], value['friction.rolling'],
+                              value['friction.spinning']),
+            noise=SensorNoise(value['noise.attitude'], value['noise.gyro'],
+                              value['noise.accel'], value['noise.encoder_resolution'],
+                              value['noise.joint_velocity'], value['noise.contact_force']),
+            seed=value['seed'], gui=value['gui'], start_x=value['start.x'],
+            start_y=value['start.y'], start_yaw=value['start.yaw'],
+            imu_yaw_known=value['imu_yaw_known'], odom_frame=value['odom_frame'],
+            base_frame=value['base_frame'])
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        updates = {}
+        for param in parameters:
+            if param.name not in self._timeouts:
+                return SetParametersResult(successful=False,
+                                           reason=f'{param.name} is fixed at start-up')
+            value = param.value
+            if not isinstance(value, float) or not math.isfinite(value) or value <= 0.0:
+                return SetParametersResult(
+                    successful=False, reason=f'{param.name} must be a positive number of '
+                    f'seconds, got {value!r}')
+            updates[param.name] = value
+        self._timeouts.update(updates)
+        return SetParametersResult(successful=True)
+
+    # -- messages ---------------------------------------------------------------------
+
+    def _make_messages(self) -> dict:
+        joints = JointState()
+        joints.name = list(JOINT_NAMES)
+        imu = Imu()
+        imu.header.frame_id = self.base_frame
+        forces = []
+        for _ in LEGS:
+            wrench = WrenchStamped()
+            wrench.header.frame_id = self.base_frame
+            forces.append(wrench)
+        odom = Odometry()
+        odom.header.frame_id = self.odom_frame
+        odom.child_frame_id = self.base_frame
+        slip = Float64MultiArray()
+        slip.layout.dim = [MultiArrayDimension(label='fl,fr,rl,rr', size=4, stride=4)]
+        angle_var = max(self.noise.attitude ** 2, 1e-12)
+        imu.orientation_covariance = [angle_var, 0.0, 0.0, 0.0, angle_var, 0.0, 0.0, 0.0,
+                                      angle_var if self.yaw_known else UNKNOWN_YAW_VARIANCE]
+        gyro_var = max(self.noise.gyro ** 2, 1e-12)
+        accel_var = max(self.noise.accel ** 2, 1e-12)
+        imu.angular_velocity_covariance = [gyro_var, 0.0, 0.0, 0.0, gyro_var, 0.0, 0.0, 0.0,
+                                           gyro_var]
+        imu.linear_acceleration_covariance = [accel_var, 0.0, 0.0, 0.0, accel_var, 0.0, 0.0,
+                                              0.0, accel_var]
+        return dict(clock=ClockMsg(), joints=joints, imu=imu, forces=forces, odom=odom,
+                    slip=slip)
+
+    @property
+    def stamp_ns(self) -> int:
+        """t_k in nanoseconds: exact, no accumulated floating-point error."""
+        return self.start_ns + self.k * self.period_ns
+
+    def _fill(self) -> None:
+        """Read the world at t_k into the reusable messages."""
+        reading = self.world.read()
+        m = self._messages
+        ns = self.stamp_ns
+        sec, nanosec = divmod(ns, NANO)
+        m['clock'].clock.sec, m['clock'].clock.nanosec = sec, nanosec
+        joints = m['joints']
+        joints.header.stamp = m['clock'].clock
+        joints.position = reading.joint_position.tolist()
+        joints.velocity = reading.joint_velocity.tolist()
+        joints.effort = reading.joint_effort.tolist()
+        imu = m['imu']
+        imu.header.stamp = m['clock'].clock
+        roll, pitch = reading.imu_roll_pitch
+        yaw = reading.rpy[2] if self.yaw_known else 0.0
+        q = quaternion_from_rpy(roll, pitch, yaw)
+        o = imu.orientation
+        o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+        w = imu.angular_velocity
+        w.x, w.y, w.z = (float(v) for v in reading.imu_angular_velocity)
+        a = imu.linear_acceleration
+        a.x, a.y, a.z = (float(v) for v in reading.imu_linear_acceleration)
+        for i, wrench in enumerate(m['forces']):
+            wrench.header.stamp = m['clock'].clock
+            f, t = wrench.wrench.force, wrench.wrench.torque
+            f.x, f.y, f.z = (float(v) for v in reading.contact_force[i])
+            t.x, t.y, t.z = (float(v) for v in reading.contact_torque[i])
+        odom = m['odom']
+        odom.header.stamp = m['clock'].clock
+        pose = odom.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = (float(v)
+                                                             for v in reading.position)
+        q = reading.orientation
+        pose.orientation.x, pose.orientation.y = float(q[0]), float(q[1])
+        pose.orientation.z, pose.orientation.w = float(q[2]), float(q[3])
+        twist = odom.twist.twist
+        twist.linear.x, twist.linear.y, twist.linear.z = (float(v)
+                                                          for v in reading.linear_velocity)
+        twist.angular.x, twist.angular.y, twist.angular.z = (
+            float(v) for v in reading.angular_velocity)
+        m['slip'].data = reading.wheel_slip.tolist()
+        self._reading = reading
+
+    def _publish_messages(self) -> None:
+        m = self._messages
+        self.pub_clock.publish(m['clock'])
+        self.pub_joints.publish(m['joints'])
+        self.pub_imu.publish(m['imu'])
+        for publisher, wrench in zip(self.pub_forces, m['forces'], strict=True):
+            publisher.publish(wrench)
+        self.pub_odom.publish(m['odom'])
+        self.pub_slip.publish(m['slip'])
+
+    def _publish_step(self) -> None:
+        self._fill()
+        self._publish_messages()
+        self._published_at = time.monotonic()
+        ns = self.stamp_ns
+        period = int(self._timeouts['diagnostics_period'] * NANO)
+        if self._last_diag_ns is None or ns - self._last_diag_ns >= period:
+            self._publish_diagnostics()
+
+    # -- stepping ---------------------------------------------------------------------
+
+    def _advance(self) -> None:
+        """Apply the command in force, step the physics to t_k+1 and publish it."""
+        r = self._rates
+        self.world.set_command(r[0::4], r[1::4], self._steer, r[3::4])
+        self.world.step(self.substeps)
+        self.k += 1
+        self._publish_step()
+
+    def _throttled(self, kind: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._log_times.get(kind, -math.inf) >= LOG_THROTTLE:
+            self._log_times[kind] = now
+            self.get_logger().warning(text)
+
+    def _reject(self, reason: str) -> None:
+        self._rejected += 1
+        self._last_rejection = reason
+        self._recent_problem = True
+        self._throttled('reject', f'joint_commands rejected ({self._rejected} so far): '
+                                  f'{reason}; the last valid command stays in force')
+        now = time.monotonic()
+        if now - self._last_extra_diag >= 0.2:
+            self._last_extra_diag = now
+            self._publish_diagnostics()
+
+    def _on_command(self, msg: JointState) -> None:
+        stamp = _stamp_ns(msg.header.stamp)
+        current = self.stamp_ns
+        if self.mode == 'lockstep':
+            if stamp == current - self.period_ns and self.k > 0:
+                return  # a late duplicate answer to the step already taken (t_0 repeats)
+            if stamp != current:
+                when = 'stale' if stamp < current else 'future'
+                self._reject(f'{when} stamp {stamp / NANO:.6f} s, waiting for '
+                             f'{current / NANO:.6f} s')
+                return
+        else:
+            if self._last_command_ns is not None and stamp < self._last_command_ns:
+                self._reject(f'out-of-order stamp {stamp / NANO:.6f} s after '
+                             f'{self._last_command_ns / NANO:.6f} s')
+                return
+            if current - stamp > self._timeouts['command_timeout'] * NANO:
+                self._reject(f'stale stamp {stamp / NANO:.6f} s at {current / NANO:.6f} s')
+                return
+        rates, steer, reason = parse_command(msg)
+        if rates is None:
+            self._reject(reason)
+            return
+        self._rates, self._steer = rates, steer
+        self._last_command_ns = stamp
+        self._accepted += 1
+        if self.mode == 'lockstep':
+            self._started = True
+            self._advance()
+
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if self.mode == 'realtime':
+            if (self._last_command_ns is None or self.stamp_ns - self._last_command_ns
+                    > self._timeouts['command_timeout'] * NANO):
+                # Safety stop: legs and wheels halt, steering holds its last target.
+                self._rates = np.zeros(16)
+            self._advance()
+            return
+        if not self._started:
+            if now - self._wall_start > self._timeouts['startup_timeout']:
+                self._throttled('startup', 'no joint_commands stamped t_0 within '
+                                f'startup_timeout {self._timeouts["startup_timeout"]:g} s: '
+                                'stepping on with the zero command')
+                self._started = True
+                self._step_timeouts += 1
+                self._recent_problem = True
+                self._advance()
+            elif now - self._last_republish >= REPUBLISH_PERIOD:
+                self._last_republish = now
+                self._publish_messages()
+            return
+        if now - self._published_at > self._timeouts['step_timeout']:
+            self._step_timeouts += 1
+            self._recent_problem = True
+            self._throttled('timeout', f'no joint_commands stamped {self.stamp_ns / NANO:.6f} s '
+                            f'within {self._timeouts["step_timeout"]:g} s: holding the last '
+                            'command')
+            self._advance()
+
+    # -- diagnostics ------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        now, ns = time.monotonic(), self.stamp_ns
+        wall0, sim0 = self._rtf_mark
+        if now > wall0 and ns > sim0:
+            self._rtf = (ns - sim0) / NANO / (now - wall0)
+        self._rtf_mark = (now, ns)
+        reading = self._reading
+        roll, pitch, _ = reading.rpy
+        tipped = abs(roll) > TIP_OVER_ANGLE or abs(pitch) > TIP_OVER_ANGLE
+        status = DiagnosticStatus(name='sim_bridge: simulated Hylos', hardware_id='hylos_sim')
+        if tipped:
+            status.level, status.message = DiagnosticStatus.ERROR, 'rover tipped over'
+        elif self._recent_problem:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f'commands rejected: {self._rejected}, step time-outs: '
+                              f'{self._step_timeouts}; last rejection: '
+                              f'{self._last_rejection or "none"}')
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'running'
+        values = {
+            'mode': self.mode, 'sim_time': f'{ns / NANO:.6f}', 'step': str(self.k),
+            'real_time_factor': f'{self._rtf:.3f}', 'started': str(self._started),
+            'commands_accepted': str(self._accepted), 'commands_rejected': str(self._rejected),
+            'last_rejection': self._last_rejection, 'step_timeouts': str(self._step_timeouts),
+            'wheels_in_contact': ''.join('1' if c else '0' for c in reading.wheel_in_contact),
+            'body_in_contact': str(reading.body_in_contact), 'tipped_over': str(tipped),
+        }
+        status.values = [KeyValue(key=key, value=value) for key, value in values.items()]
+        array = DiagnosticArray(status=[status])
+        sec, nanosec = divmod(ns, NANO)
+        array.header.stamp.sec, array.header.stamp.nanosec = sec, nanosec
+        self.pub_diag.publish(array)
+        self._last_diag_ns = ns
+        self._recent_problem = False
+
+    def destroy_node(self):
+        self.world.close()
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimBridge()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as error:
+        if node is None:
+            rclpy.logging.get_logger('sim_bridge').fatal(f'bad parameters: {error}')
+            rclpy.try_shutdown()
+            return 1
+        raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,463 @@
+"""The simulated Hylos: a pure PyBullet world (no rclpy) that the bridge node wraps.
+
+:class:`HylosWorld` takes a ``BulletClient`` (DIRECT by default, GUI on request), loads
+the terrain and the URDF of :mod:`hylos_sim_bridge.urdf`, spawns the rover settled on
+the ground, applies joint commands within the limits of hylos.yaml, steps the physics
+and returns a :class:`Readings` of every sensor (DESIGN.md sections 3 and 4).
+"""
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+from hylos_posture.model.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
+from hylos_posture.model.rotations import (
+    quaternion_from_rpy,
+    rotation_matrix,
+    rpy_from_matrix,
+    rpy_from_quaternion,
+)
+from pybullet_utils.bullet_client import BulletClient
+
+from hylos_sim_bridge.terrain import Terrain, flat
+from hylos_sim_bridge.urdf import robot_urdf
+
+GRAVITY = 9.81
+# Steering servo: rate = k (gamma_d - gamma), saturated at the steering rate limit.
+STEER_GAIN = 50.0
+# Share of the remaining travel a leg joint may cover in one physics step near a limit.
+LIMIT_APPROACH = 0.5
+SETTLE_TIME = 0.25
+SPAWN_CLEARANCE = 0.001
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Coefficients of the wheel-ground contact (Bullet's lateral, rolling, spinning)."""
+
+    lateral: float = 1.0
+    rolling: float = 0.0
+    spinning: float = 0.0
+
+    def __post_init__(self):
+        for key in ('lateral', 'rolling', 'spinning'):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'friction.{key} must be finite and >= 0, got {value!r}')
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of the sensor errors; all zero gives exact readings."""
+
+    attitude: float = 0.0          # roll and pitch of the inclinometer, rad
+    gyro: float = 0.0              # rad/s
+    accel: float = 0.0             # m/s^2
+    encoder_resolution: float = 0.0  # joint positions rounded to this step, rad (0: off)
+    joint_velocity: float = 0.0    # rad/s
+    contact_force: float = 0.0     # N, per component
+
+    def __post_init__(self):
+        for key in ('attitude', 'gyro', 'accel', 'encoder_resolution', 'joint_velocity',
+                    'contact_force'):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'noise.{key} must be finite and >= 0, got {value!r}')
+
+
+@dataclass(frozen=True, eq=False)
+class Readings:
+    """Everything the robot senses at one instant, plus the ground truth.
+
+    Vectors with a leg axis are (4, ...) in the order fl, fr, rl, rr; joints are (16,)
+    in JOINT_NAMES order. ``contact_force`` is the force the ground applies on each
+    wheel (sum over its contact points of the normal and both friction forces) in
+    base_link, ``contact_torque`` its moment about the wheel centre, in base_link.
+    """
+
+    time: float
+    joint_position: np.ndarray
+    joint_velocity: np.ndarray
+    joint_effort: np.ndarray
+    imu_roll_pitch: np.ndarray
+    imu_angular_velocity: np.ndarray
+    imu_linear_acceleration: np.ndarray
+    contact_force: np.ndarray
+    contact_torque: np.ndarray
+    wheel_in_contact: np.ndarray
+    body_in_contact: bool
+    position: np.ndarray
+    orientation: np.ndarray
+    linear_velocity: np.ndarray
+    angular_velocity: np.ndarray
+    wheel_slip: np.ndarray
+
+    @property
+    def rpy(self) -> np.ndarray:
+        """True (roll, pitch, yaw) of base_link in odom."""
+        return rpy_from_quaternion(self.orientation)
+
+
+def nominal_wheel_centres(geometry: Geometry, alpha=None, beta=None) -> np.ndarray:
+    """Wheel centres r_i in base_link (eq. 20), (4, 3); nominal posture by default."""
+    alpha = geometry.alpha_nominal if alpha is None else np.asarray(alpha, dtype=float)
+    beta = geometry.beta_nominal if beta is None else np.asarray(beta, dtype=float)
+    reach = np.column_stack((geometry.l1 * np.cos(alpha) + geometry.l2 * np.cos(alpha + beta),
+                             np.zeros(4),
+                             geometry.l1 * np.sin(alpha) + geometry.l2 * np.sin(alpha + beta)))
+    return geometry.hips + reach
+
+
+def _matrix(quaternion) -> np.ndarray:
+    return np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+
+
+class HylosWorld:
+    """PyBullet world with one Hylos rover on a terrain, stepped at ``physics_rate``.
+
+    The rover is commanded like the real robot: rates for alpha, beta and the wheels,
+    angles for the steering joints (:meth:`set_command`). :meth:`step` advances the
+    physics; :meth:`read` returns the sensors at the current time.
+    """
+
+    def __init__(self, geometry: Geometry | None = None, terrain: Terrain | None = None,
+                 physics_rate: float = 400.0, friction: Friction = Friction(),
+                 noise: SensorNoise = SensorNoise(), seed: int = 0,
+                 client: BulletClient | None = None, gui: bool = False):
+        if not (math.isfinite(physics_rate) and 100.0 <= physics_rate <= 5000.0):
+            raise ValueError(f'physics_rate must be in [100, 5000] Hz, got {physics_rate!r}')
+        self.geometry = geometry or load_default_geometry()
+        self.terrain = terrain or flat()
+        self.physics_rate = float(physics_rate)
+        self.dt = 1.0 / self.physics_rate
+        self.friction = friction
+        self.noise = noise
+        self._rng = np.random.default_rng(int(seed))
+        self.client = client or BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
+        c = self.client
+        c.resetSimulation()
+        c.setGravity(0.0, 0.0, -GRAVITY)
+        # The MLCP (Dantzig) solver resolves the statically indeterminate four-wheel
+        # support symmetrically (equal loads on a symmetric stance), where projected
+        # Gauss-Seidel leaves an order-dependent split of 10 % or more; it is also faster
+        # here. Bullet falls back to Gauss-Seidel when it fails.
+        c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
+                                    constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
+                                    globalCFM=1e-6)
+        self.terrain_id = self._load_terrain(self.terrain)
+        self.robot = self._load_robot()
+        self.steps = 0
+        self._command_rates = np.zeros(16)
+        self._steer_target = np.zeros(4)
+        self._last_velocity = np.zeros(3)
+        self._last_velocity_step = 0
+        self._acceleration = np.zeros(3)
+        self.spawn(0.0, 0.0, 0.0)
+
+    # -- construction ---------------------------------------------------------------
+
+    def _load_terrain(self, terrain: Terrain) -> int:
+        c = self.client
+        if terrain.is_plane:
+            shape = c.createCollisionShape(pybullet.GEOM_PLANE,
+                                           planeNormal=terrain.normal.tolist())
+            body = c.createMultiBody(0.0, shape)
+        else:
+            heights = terrain.heights
+            rows, cols = heights.shape
+            # Bullet's grid index runs along x fastest (data[ix + iy * nx]).
+            shape = c.createCollisionShape(
+                pybullet.GEOM_HEIGHTFIELD,
+                meshScale=[terrain.cell_size, terrain.cell_size, 1.0],
+                heightfieldData=heights.ravel().tolist(),
+                numHeightfieldRows=cols, numHeightfieldColumns=rows)
+            # Bullet centres the grid on its bounding box: move it back to the grid's
+            # place in odom.
+            x_min, x_max, y_min, y_max = terrain.extent
+            centre = [(x_min + x_max) / 2.0, (y_min + y_max) / 2.0,
+                      (float(heights.min()) + float(heights.max())) / 2.0]
+            body = c.createMultiBody(0.0, shape, basePosition=centre)
+        c.changeDynamics(body, -1, lateralFriction=1.0, rollingFriction=0.0,
+                         spinningFriction=0.0, restitution=0.0)
+        return body
+
+    def _load_robot(self) -> int:
+        c = self.client
+        handle, path = tempfile.mkstemp(suffix='.urdf', prefix='hylos_')
+        try:
+            with os.fdopen(handle, 'w', encoding='utf-8') as stream:
+                stream.write(robot_urdf(self.geometry))
+            flags = pybullet.URDF_USE_IMPLICIT_CYLINDER | pybullet.URDF_USE_INERTIA_FROM_FILE
+            robot = c.loadURDF(path, [0.0, 0.0, 1.0], flags=flags)
+        finally:
+            os.unlink(path)
+        index = {}
+        for j in range(c.getNumJoints(robot)):
+            info = c.getJointInfo(robot, j)
+            index[info[1].decode()] = j
+        missing = [name for name in JOINT_NAMES if name not in index]
+        if missing:
+            raise RuntimeError(f'URDF lacks joints {missing}')
+        self.joint_index = [index[name] for name in JOINT_NAMES]
+        self.wheel_links = [index[f'{leg}_wheel'] for leg in LEGS]
+        self._wheel_of_link = {link: i for i, link in enumerate(self.wheel_links)}
+        c.changeDynamics(robot, -1, linearDamping=0.0, angularDamping=0.0)
+        for link in self.wheel_links:
+            c.changeDynamics(robot, link, lateralFriction=self.friction.lateral,
+                             rollingFriction=self.friction.rolling,
+                             spinningFriction=self.friction.spinning, restitution=0.0)
+        g = self.geometry
+        self._efforts = np.tile([g.leg_effort, g.leg_effort, g.steer_effort, g.wheel_effort], 4)
+        self._steer = np.arange(2, 16, 4)
+        self._legs = np.concatenate((np.arange(0, 16, 4), np.arange(1, 16, 4)))
+        self._q_min = np.full(16, -np.inf)
+        self._q_max = np.full(16, np.inf)
+        self._q_min[0::4], self._q_max[0::4] = g.alpha_min, g.alpha_max
+        self._q_min[1::4], self._q_max[1::4] = g.beta_min, g.beta_max
+        self._q_min[2::4], self._q_max[2::4] = g.steer_min, g.steer_max
+        return robot
+
+    # -- time -------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the last spawn."""
+        return self.steps * self.dt
+
+    # -- spawning -----------------------------------------------------------------------
+
+    def ground_heights(self, x, y) -> np.ndarray:
+        """Terrain heights under (x, y) by ray tests against the simulated ground (the
+        robot is ignored only while it is parked away, as during :meth:`spawn`)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        y = np.atleast_1d(np.asarray(y, dtype=float))
+        top, bottom = 100.0, -100.0
+        heights = self.terrain.height(x, y)
+        for start in range(0, x.size, pybullet.MAX_RAY_INTERSECTION_BATCH_SIZE):
+            sl = slice(start, start + pybullet.MAX_RAY_INTERSECTION_BATCH_SIZE)
+            froms = [[a, b, top] for a, b in zip(x[sl], y[sl], strict=True)]
+            tos = [[a, b, bottom] for a, b in zip(x[sl], y[sl], strict=True)]
+            for k, hit in enumerate(self.client.rayTestBatch(froms, tos)):
+                if hit[0] == self.terrain_id:
+                    heights[start + k] = hit[3][2]
+        return heights
+
+    def _wheel_rest_heights(self, centres_xy: np.ndarray, yaw: float) -> np.ndarray:
+        """Lowest centre height of each wheel disc that keeps it above the ground."""
+        g = self.geometry
+        along = np.linspace(-g.wheel_radius, g.wheel_radius, 13)
+        across = np.array([-0.5, 0.0, 0.5]) * g.wheel_width
+        heading = np.array([math.cos(yaw), math.sin(yaw)])
+        side = np.array([-heading[1], heading[0]])
+        s, w = np.meshgrid(along, across)
+        s, w = s.ravel(), w.ravel()
+        rests = np.empty(len(centres_xy))
+        for i, (cx, cy) in enumerate(centres_xy):
+            px = cx + s * heading[0] + w * side[0]
+            py = cy + s * heading[1] + w * side[1]
+            ground = self.ground_heights(px, py)
+            rests[i] = np.max(ground + np.sqrt(np.maximum(g.wheel_radius ** 2 - s * s, 0.0)))
+        return rests
+
+    def spawn(self, x: float, y: float, yaw: float) -> None:
+        """Place the rover at (x, y, yaw) in the nominal posture, resting on the ground.
+
+        The platform is tilted to the plane that best fits the four wheel rest heights
+        and lowered until the first wheel touches, then the physics settles for
+        SETTLE_TIME with the legs held: the rover is never dropped. Time restarts at 0.
+        """
+        for value, key in ((x, 'x'), (y, 'y'), (yaw, 'yaw')):
+            if not math.isfinite(value):
+                raise ValueError(f'spawn: {key} must be finite, got {value!r}')
+        c, g = self.client, self.geometry
+        c.resetBasePositionAndOrientation(self.robot, [x, y, 1.0e4], [0, 0, 0, 1])
+        nominal = np.zeros(16)
+        nominal[0::4], nominal[1::4] = g.alpha_nominal, g.beta_nominal
+        for joint, angle in zip(self.joint_index, nominal, strict=True):
+            c.resetJointState(self.robot, joint, float(angle), 0.0)
+        local = nominal_wheel_centres(g)
+        roll = pitch = 0.0
+        for _ in range(2):
+            rotation = rotation_matrix(roll, pitch, yaw)
+            offsets = local @ rotation.T
+            centres_xy = np.array([x, y]) + offsets[:, :2]
+            rests = self._wheel_rest_heights(centres_xy, yaw)
+            # Least-squares plane z = a + b x + c y through the rest heights.
+            design = np.column_stack((np.ones(4), centres_xy))
+            _, b, cc = np.linalg.lstsq(design, rests, rcond=None)[0]
+            normal = np.array([-b, -cc, 1.0]) / math.sqrt(1.0 + b * b + cc * cc)
+            roll, pitch = _roll_pitch_from_normal(normal, yaw)
+        rotation = rotation_matrix(roll, pitch, yaw)
+        offsets = local @ rotation.T
+        z = float(np.max(rests - offsets[:, 2])) + SPAWN_CLEARANCE
+        c.resetBasePositionAndOrientation(self.robot, [x, y, z],
+                                          quaternion_from_rpy(roll, pitch, yaw).tolist())
+        c.resetBaseVelocity(self.robot, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        self.set_command(np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4))
+        for _ in range(int(round(SETTLE_TIME * self.physics_rate))):
+            self._step_once()
+        self.steps = 0
+        self._last_velocity = np.array(c.getBaseVelocity(self.robot)[0])
+        self._last_velocity_step = 0
+        self._acceleration = np.zeros(3)
+
+    # -- actuation ----------------------------------------------------------------------
+
+    def set_command(self, alpha_rate, beta_rate, steer_angle, wheel_rate) -> None:
+        """Hold these until the next command: joint rates of alpha, beta and the wheels
+        (rad/s), steering angles (rad), each (4,) in leg order, saturated to hylos.yaml's
+        rate and angle limits. Non-finite values raise ValueError."""
+        g = self.geometry
+        values = [np.asarray(v, dtype=float) for v in (alpha_rate, beta_rate, steer_angle,
+                                                        wheel_rate)]
+        for value, key in zip(values, ('alpha_rate', 'beta_rate', 'steer_angle',
+                                       'wheel_rate'), strict=True):
+            if value.shape != (4,) or not np.all(np.isfinite(value)):
+                raise ValueError(f'{key}: need 4 finite values, got {value.tolist()}')
+        rates = np.zeros(16)
+        rates[0::4] = np.clip(values[0], -g.leg_rate, g.leg_rate)
+        rates[1::4] = np.clip(values[1], -g.leg_rate, g.leg_rate)
+        rates[3::4] = np.clip(values[3], -g.wheel_rate, g.wheel_rate)
+        self._command_rates = rates
+        self._steer_target = np.clip(values[2], g.steer_min, g.steer_max)
+
+    def _step_once(self) -> None:
+        c = self.client
+        states = c.getJointStates(self.robot, self.joint_index)
+        q = np.array([s[0] for s in states])
+        rates = self._command_rates.copy()
+        g = self.geometry
+        rates[self._steer] = np.clip(STEER_GAIN * (self._steer_target - q[self._steer]),
+                                     -g.steer_rate, g.steer_rate)
+        # Slow leg joints down as they reach a limit so they stop on it, never past it.
+        approach = LIMIT_APPROACH * self.physics_rate
+        legs = self._legs
+        rates[legs] = np.clip(rates[legs], approach * (self._q_min[legs] - q[legs]),
+                              approach * (self._q_max[legs] - q[legs]))
+        c.setJointMotorControlArray(self.robot, self.joint_index, pybullet.VELOCITY_CONTROL,
+                                    targetVelocities=rates.tolist(),
+                                    forces=self._efforts.tolist())
+        c.stepSimulation()
+        self.steps += 1
+
+    def step(self, count: int = 1) -> None:
+        """Advance the physics by ``count`` steps of 1 / physics_rate."""
+        for _ in range(int(count)):
+            self._step_once()
+
+    # -- sensing ------------------------------------------------------------------------
+
+    def read(self) -> Readings:
+        """The sensors at :attr:`time` (noise drawn from the seeded generator)."""
+        c, noise, rng = self.client, self.noise, self._rng
+        states = c.getJointStates(self.robot, self.joint_index)
+        q = np.array([s[0] for s in states])
+        qd = np.array([s[1] for s in states])
+        effort = np.array([s[3] for s in states])
+        position, orientation = c.getBasePositionAndOrientation(self.robot)
+        velocity, omega = c.getBaseVelocity(self.robot)
+        position, velocity, omega = np.array(position), np.array(velocity), np.array(omega)
+        rotation = _matrix(orientation)
+        if self.steps != self._last_velocity_step:
+            elapsed = (self.steps - self._last_velocity_step) * self.dt
+            self._acceleration = (velocity - self._last_velocity) / elapsed
+            self._last_velocity, self._last_velocity_step = velocity, self.steps
+
+        forces, torques, in_contact, body_contact, normals = self._contacts(rotation)
+        slip = self._wheel_slip(normals, in_contact)
+
+        roll, pitch, _ = rpy_from_matrix(rotation)
+        body_omega = rotation.T @ omega
+        specific_force = rotation.T @ (self._acceleration + np.array([0.0, 0.0, GRAVITY]))
+        joint_position = q.copy()
+        joint_velocity = qd.copy()
+        roll_pitch = np.array([roll, pitch])
+        if noise.encoder_resolution > 0.0:
+            step = noise.encoder_resolution
+            joint_position = np.round(joint_position / step) * step
+        if noise.joint_velocity > 0.0:
+            joint_velocity = joint_velocity + rng.normal(0.0, noise.joint_velocity, 16)
+        if noise.attitude > 0.0:
+            roll_pitch = roll_pitch + rng.normal(0.0, noise.attitude, 2)
+        gyro = body_omega + (rng.normal(0.0, noise.gyro, 3) if noise.gyro > 0.0 else 0.0)
+        accel = specific_force + (rng.normal(0.0, noise.accel, 3)
+                                  if noise.accel > 0.0 else 0.0)
+        measured_forces = forces + (rng.normal(0.0, noise.contact_force, (4, 3))
+                                    if noise.contact_force > 0.0 else 0.0)
+        return Readings(
+            time=self.time, joint_position=joint_position, joint_velocity=joint_velocity,
+            joint_effort=effort, imu_roll_pitch=roll_pitch, imu_angular_velocity=gyro,
+            imu_linear_acceleration=accel, contact_force=measured_forces,
+            contact_torque=torques, wheel_in_contact=in_contact,
+            body_in_contact=body_contact, position=position,
+            orientation=np.array(orientation), linear_velocity=rotation.T @ velocity,
+            angular_velocity=body_omega, wheel_slip=slip)
+
+    def _contacts(self, rotation: np.ndarray):
+        """Per wheel: force of the ground on it and its moment about the wheel centre,
+        both in base_link, contact flags and the force-weighted normal (odom)."""
+        c = self.client
+        points = c.getContactPoints(bodyA=self.robot, bodyB=self.terrain_id)
+        links = c.getLinkStates(self.robot, self.wheel_links)
+        centres = np.array([link[4] for link in links])
+        forces = np.zeros((4, 3))
+        torques = np.zeros((4, 3))
+        normals = np.zeros((4, 3))
+        body_contact = False
+        for point in points:
+            wheel = self._wheel_of_link.get(point[3])
+            if wheel is None:
+                body_contact = True
+                continue
+            # contactNormalOnB points from the ground (B) to the wheel (A): the force on A.
+            normal = np.array(point[7])
+            force = (point[9] * normal + point[10] * np.array(point[11])
+                     + point[12] * np.array(point[13]))
+            forces[wheel] += force
+            torques[wheel] += np.cross(np.array(point[5]) - centres[wheel], force)
+            normals[wheel] += max(point[9], 1e-9) * normal
+        norms = np.linalg.norm(normals, axis=1)
+        in_contact = norms > 0.0
+        normals[in_contact] /= norms[in_contact, None]
+        normals[~in_contact] = (0.0, 0.0, 1.0)
+        return forces @ rotation, torques @ rotation, in_contact, body_contact, normals
+
+    def _wheel_slip(self, normals: np.ndarray, in_contact: np.ndarray) -> np.ndarray:
+        """Speed of each wheel's material rim point p = c - r m (DESIGN.md section 3,
+        m = the contact normal projected on the wheel plane) relative to the ground,
+        tangent to it. A wheel in the air uses the vertical instead of the normal."""
+        links = self.client.getLinkStates(self.robot, self.wheel_links, computeLinkVelocity=1)
+        slip = np.zeros(4)
+        r = self.geometry.wheel_radius
+        for i, link in enumerate(links):
+            spin_axis = _matrix(link[5])[:, 1]
+            n = normals[i]
+            m = n - np.dot(n, spin_axis) * spin_axis
+            norm = np.linalg.norm(m)
+            if norm < 1e-9:
+                continue
+            offset = -r * m / norm
+            v = np.array(link[6]) + np.cross(np.array(link[7]), offset)
+            slip[i] = np.linalg.norm(v - np.dot(v, n) * n)
+        return slip
+
+    def close(self) -> None:
+        """Disconnect the physics server (the world cannot be used afterwards)."""
+        try:
+            self.client.disconnect()
+        except pybullet.error:
+            pass
+
+
+def _roll_pitch_from_normal(normal: np.ndarray, yaw: float) -> tuple[float, float]:
+    """Roll and pitch of a platform at ``yaw`` whose z axis is ``normal`` (odom):
+    Rz(yaw)^T n = Ry(pitch) Rx(roll) e_z = (cos r sin p, -sin r, cos r cos p)."""
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    nx = cy * normal[0] + sy * normal[1]
+    ny = -sy * normal[0] + cy * normal[1]
+    roll = -math.asin(max(-1.0, min(1.0, ny)))
+    pitch = math.atan2(nx, normal[2])
+    return roll, pitch
