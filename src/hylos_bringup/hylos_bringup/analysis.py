@@ -102,7 +102,7 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
     prefix = namespace.rstrip('/') + '/' if namespace else '/'
     series = defaultdict(_Series)
     counts, nan_topics = defaultdict(int), defaultdict(int)
-    for topic, _, _, msg in read_bag(bag_path):
+    for topic, _, log_ns, msg in read_bag(bag_path):
         counts[topic] += 1
         name = topic[len(prefix):] if topic.startswith(prefix) else topic
         if name == 'joint_commands':
@@ -132,7 +132,10 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
             f = msg.wrench.force
             series[f'force_{name.split("/")[-1]}'].add(_stamp(msg.header), (f.x, f.y, f.z))
         elif name == 'ground_truth/wheel_slip':
-            series['slip'].add(_slip_stamp(msg), _slip_values(msg))
+            # Float64MultiArray has no stamp: the bridge publishes it after the clock of
+            # its step, so the bag's log time (sim time) is that step.
+            series['slip'].add(_stamp(msg.header) if hasattr(msg, 'header') else log_ns * 1e-9,
+                               _slip_values(msg))
         elif name == 'posture':
             index = {n: k for k, n in enumerate(msg.name)}
             series['posture'].add(_stamp(msg.header), [
@@ -171,10 +174,6 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
     checks = {'message_counts': dict(sorted(counts.items())),
               'non_finite_messages': dict(sorted(nan_topics.items()))}
     return columns, checks
-
-
-def _slip_stamp(msg) -> float:
-    return _stamp(msg.header) if hasattr(msg, 'header') else math.nan
 
 
 def _slip_values(msg) -> list[float]:

@@ -328,8 +328,13 @@ def path_length(reference: ReferenceTrajectory) -> float:
 # --- what the processes are told ----------------------------------------------------------
 
 def terrain_parameters(terrain: Terrain, seed: int) -> dict:
-    """Arguments of ``hylos_sim_bridge.terrain.make_terrain`` for this terrain."""
-    options = dict(terrain.options)
+    """Arguments of ``hylos_sim_bridge.terrain.make_terrain`` for this terrain, typed like
+    their defaults (a ROS parameter declared as a double refuses an integer)."""
+    from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS
+    defaults = TERRAIN_DEFAULTS.get(terrain.kind, {})
+    options = {key: float(value) if isinstance(defaults.get(key), float)
+               and isinstance(value, int) and not isinstance(value, bool) else value
+               for key, value in terrain.options.items()}
     if terrain.kind == 'heightmap':
         options.update(file=str(terrain.file), cell_size=terrain.cell_size,
                        height_scale=terrain.height_scale)

@@ -16,8 +16,10 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
-CONTROL_NODES = ('state_estimator', 'posture_controller', 'trajectory_controller',
-                 'inverse_velocity_solver')
+# (package, executable) of every node started, each with the executable as node name.
+NODES = (('hylos_posture', 'state_estimator'), ('hylos_posture', 'posture_controller'),
+         ('hylos_posture', 'trajectory_controller'),
+         ('hylos_posture', 'inverse_velocity_solver'))
 
 
 def generate_launch_description():
@@ -29,11 +31,11 @@ def generate_launch_description():
         'posture_controller': {'mode': LaunchConfiguration('posture_mode')},
         'trajectory_controller': {'mode': LaunchConfiguration('trajectory_mode')},
     }
-    nodes = [Node(package='hylos_posture', executable=name, name=name, namespace=namespace,
+    nodes = [Node(package=package, executable=name, name=name, namespace=namespace,
                   parameters=[LaunchConfiguration('params_file'),
                               {'use_sim_time': use_sim_time, **modes.get(name, {})}],
                   output='screen')
-             for name in CONTROL_NODES]
+             for package, name in NODES]
     return LaunchDescription([
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of every node and topic'),

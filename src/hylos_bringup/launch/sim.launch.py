@@ -15,8 +15,10 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-CONTROL_NODES = ('state_estimator', 'posture_controller', 'trajectory_controller',
-                 'inverse_velocity_solver')
+# (package, executable) of every node started, each with the executable as node name.
+NODES = (('hylos_sim_bridge', 'sim_bridge'), ('hylos_posture', 'state_estimator'),
+         ('hylos_posture', 'posture_controller'), ('hylos_posture', 'trajectory_controller'),
+         ('hylos_posture', 'inverse_velocity_solver'))
 
 
 def _nodes(context):
@@ -31,8 +33,7 @@ def _nodes(context):
     use_sim_time = LaunchConfiguration('use_sim_time').perform(context).lower() == 'true'
     overrides = node_parameters(scenario)
     actions = []
-    for package, name in [('hylos_sim_bridge', 'sim_bridge'),
-                          *[('hylos_posture', node) for node in CONTROL_NODES]]:
+    for package, name in NODES:
         parameters = dict(overrides[name], use_sim_time=use_sim_time)
         actions.append(Node(package=package, executable=name, name=name, namespace=namespace,
                             parameters=[params_file, parameters], output='screen'))

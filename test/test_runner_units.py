@@ -1,0 +1,249 @@
+"""The runner's pieces on synthetic data: figures, the MCAP bag (decoded by an independent
+decoder from the schemas we write), the bag-to-time-series join, plots and compare."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from geometry_msgs.msg import WrenchStamped
+from hylos_bringup.bag import BagWriter, bag_topics, read_bag, write_metadata
+from hylos_bringup.messages import full_definition
+from hylos_bringup.scenario import load_scenario, reference_trajectory
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Imu, JointState
+
+from hylos_bringup import analysis, compare, metrics, plots
+
+LEGS = ('fl', 'fr', 'rl', 'rr')
+JOINTS = [f'{leg}_{kind}' for leg in LEGS for kind in ('alpha', 'beta', 'steer', 'wheel')]
+
+
+# --- metrics ---------------------------------------------------------------------------
+
+def test_attitude_errors_ignore_the_settling_window():
+    t = np.linspace(0.0, 2.0 + 4.0 * math.pi, 2001)   # two periods after settling
+    actual = np.radians(np.where(t < 2.0, 20.0, 2.0 * np.sin(t - 2.0)))
+    peak, rms = metrics.attitude_errors(t, actual, np.zeros_like(t), settle_time=2.0)
+    assert peak == pytest.approx(2.0, abs=1e-3)
+    assert rms == pytest.approx(math.sqrt(2.0), rel=0.01)
+    assert metrics.attitude_errors(t, actual, np.zeros_like(t))[0] == pytest.approx(20.0)
+
+
+def test_cross_track_is_the_distance_to_the_polyline():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    points = np.array([[0.5, 0.1], [1.2, 0.5], [2.0, 2.0], [-1.0, 0.0]])
+    assert np.allclose(metrics.cross_track_errors(points, path),
+                       [0.1, 0.2, math.sqrt(2.0), 1.0])
+    errors = metrics.path_errors(np.arange(4.0), points, path, np.array([-1.0, 0.5]))
+    assert errors['final_position_error_m'] == pytest.approx(0.5)
+    assert errors['cross_track_max_m'] == pytest.approx(math.sqrt(2.0))
+
+
+def test_vertical_loads_rotate_base_forces_to_the_world_vertical():
+    # On a platform pitched nose-down by 30 deg, a world-vertical 10 N shows in base_link
+    # as R^T (0, 0, 10) = (-10 sin 30, 0, 10 cos 30); it must come back as 10 N.
+    pitch = math.radians(30.0)
+    forces = np.tile([-10 * math.sin(pitch), 0.0, 10 * math.cos(pitch)], (1, 4, 1))
+    loads = metrics.vertical_loads(forces, np.array([0.0]), np.array([pitch]))
+    assert np.allclose(loads, 10.0)
+    roll = math.radians(20.0)
+    forces = np.tile([0.0, 10 * math.sin(roll), 10 * math.cos(roll)], (1, 4, 1))
+    assert np.allclose(metrics.vertical_loads(forces, np.array([roll]), np.array([0.0])), 10.0)
+
+
+def test_load_spread_and_lift_off():
+    loads = np.array([[30.0, 30.0, 27.0, 33.0]] * 10)
+    spread = metrics.load_spread(loads)
+    assert spread['load_spread'] == pytest.approx(0.2)
+    assert spread['load_max_deviation'] == pytest.approx(0.1)
+    t = np.arange(100) * 0.01
+    norms = np.full((100, 4), 30.0)
+    norms[10:25, 2] = 0.0   # 0.15 s off the ground
+    norms[50:52, 0] = 0.5
+    lift = metrics.lift_off(t, norms, threshold=1.0)
+    assert lift['lift_off_longest_s'] == pytest.approx([0.02, 0.0, 0.15, 0.0])
+    assert metrics.longest_run(t, np.ones(100, bool)) == pytest.approx(1.0)
+
+
+def test_odometry_drift_aligns_the_start_pose():
+    s = np.linspace(0.0, 1.0, 11)
+    gt = np.column_stack((2.0 + s * 0.0, 1.0 + s))          # heading +y from (2, 1)
+    odom = np.column_stack((s, 0.02 * s))                     # heading +x from the origin
+    drift = metrics.odometry_drift(gt, np.full(11, math.pi / 2), odom, np.zeros(11))
+    assert drift['odometry_drift_m'] == pytest.approx(0.02, abs=1e-9)
+    assert drift['distance_travelled_m'] == pytest.approx(1.0)
+
+
+def test_slope_pitch_is_negative_climbing_and_zero_across():
+    eta = math.radians(30.0)
+    assert metrics.slope_pitch(eta, 0.0, np.array([0.0]))[0] == pytest.approx(-eta)
+    assert metrics.slope_pitch(eta, math.pi / 2, np.array([0.0]))[0] == pytest.approx(0.0)
+    assert metrics.slope_pitch(eta, math.pi, np.array([0.0]))[0] == pytest.approx(eta)
+
+
+def test_tipped_over_by_angle():
+    assert metrics.tipped_over(np.radians([0.0, 50.0]), np.zeros(2), math.radians(45.0))
+    assert not metrics.tipped_over(np.radians([0.0, 40.0]), np.zeros(2), math.radians(45.0))
+
+
+# --- bag -------------------------------------------------------------------------------
+
+def _joint_state(t, positions, velocities=None, names=JOINTS):
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+    msg.name = list(names)
+    msg.position = [float(v) for v in positions]
+    msg.velocity = [float(v) for v in (velocities if velocities is not None
+                                       else np.zeros(len(names)))]
+    return msg
+
+
+def _odom(t, x, y, roll=0.0):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+    msg.header.frame_id = 'odom'
+    msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
+    msg.pose.pose.orientation.x = math.sin(roll / 2)
+    msg.pose.pose.orientation.w = math.cos(roll / 2)
+    return msg
+
+
+def _wrench(t, fz):
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+    msg.wrench.force.z = fz
+    return msg
+
+
+def test_definitions_are_complete_ros2msg():
+    text = full_definition('nav_msgs/msg/Odometry')
+    assert text.startswith('# This represents an estimate')
+    for dep in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time',
+                'geometry_msgs/msg/PoseWithCovariance', 'geometry_msgs/msg/Point',
+                'geometry_msgs/msg/Quaternion', 'geometry_msgs/msg/Vector3'):
+        assert text.count(f'\nMSG: {dep}\n') == 1, dep
+    assert '=' * 80 + '\nMSG: ' in text
+
+
+def _write_bag(path, steps=50, nan_imu_at=None, command_nan_in_used=False):
+    with BagWriter(path) as bag:
+        for topic, kind in (('/ground_truth/odom', 'nav_msgs/msg/Odometry'),
+                            ('/joint_states', 'sensor_msgs/msg/JointState'),
+                            ('/joint_commands', 'sensor_msgs/msg/JointState'),
+                            ('/imu', 'sensor_msgs/msg/Imu'),
+                            *[(f'/contact_forces/{leg}', 'geometry_msgs/msg/WrenchStamped')
+                              for leg in LEGS]):
+            bag.add_channel(topic, kind)
+        for k in range(steps):
+            t = 0.01 * k
+            ns = int(round(t * 1e9))
+            roll = math.radians(5.0) * math.sin(2 * math.pi * t)
+            bag.write('/ground_truth/odom', serialize_message(_odom(t, 0.1 * t, 0.0, roll)), ns)
+            positions = np.tile([0.0, -1.5, 0.1 * k, 0.0], 4)
+            bag.write('/joint_states', serialize_message(_joint_state(t, positions)), ns)
+            cmd = _joint_state(t, [math.nan if j % 4 != 2 else 0.2 for j in range(16)],
+                               [0.0 if j % 4 != 2 else math.nan for j in range(16)])
+            if command_nan_in_used and k == 3:
+                cmd.velocity[0] = math.nan
+            bag.write('/joint_commands', serialize_message(cmd), ns)
+            imu = Imu()
+            imu.header.stamp = cmd.header.stamp
+            if k == nan_imu_at:
+                imu.angular_velocity.x = math.nan
+            bag.write('/imu', serialize_message(imu), ns)
+            for i, leg in enumerate(LEGS):
+                force = 0.0 if (leg == 'rl' and 20 <= k < 30) else 29.0 + i
+                bag.write(f'/contact_forces/{leg}', serialize_message(_wrench(t, force)), ns)
+    return bag
+
+
+def test_bag_round_trip_with_rclpy_and_an_independent_decoder(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    path = tmp_path / 'bag_0.mcap'
+    bag = _write_bag(path, steps=5)
+    messages = list(read_bag(path, topics=['/joint_states']))
+    assert len(messages) == 5
+    assert list(messages[2][3].name) == JOINTS
+    assert messages[2][3].position[2] == pytest.approx(0.2)
+    assert messages[2][2] == 20_000_000
+    # mcap_ros2 builds its decoders from the ros2msg schema text alone.
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        decoded = {}
+        for schema, channel, _, msg in reader.iter_decoded_messages():
+            assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
+            assert 'offered_qos_profiles' in channel.metadata
+            decoded.setdefault(channel.topic, msg)
+    assert decoded['/ground_truth/odom'].header.frame_id == 'odom'
+    assert decoded['/contact_forces/fr'].wrench.force.z == pytest.approx(30.0)
+    assert bag_topics(path)['/imu'] == ('sensor_msgs/msg/Imu', 5)
+    info = yaml.safe_load(write_metadata(bag).read_text())['rosbag2_bagfile_information']
+    assert info['storage_identifier'] == 'mcap' and info['message_count'] == 5 * 8
+    assert info['relative_file_paths'] == ['bag_0.mcap']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert counts['/joint_commands'] == 5
+
+
+def test_read_run_joins_topics_and_finds_non_finite_values(tmp_path):
+    path = tmp_path / 'bag_0.mcap'
+    _write_bag(path, steps=50, nan_imu_at=7)
+    columns, checks = analysis.read_run(path)
+    assert len(columns['t']) == 50
+    assert columns['steer_fl'][10] == pytest.approx(1.0)
+    assert columns['force_rl_z'][25] == 0.0 and columns['force_fr_z'][25] == 30.0
+    # joint_commands' NaN in the unused fields is the contract, not a fault
+    assert checks['non_finite_messages'] == {'/imu': 1}
+    _write_bag(path, steps=10, command_nan_in_used=True)
+    assert analysis.read_run(path)[1]['non_finite_messages'] == {'/joint_commands': 1}
+
+
+def test_summary_plots_and_timeseries_from_a_synthetic_run(tmp_path):
+    path = tmp_path / 'bag_0.mcap'
+    _write_bag(path, steps=50)
+    scenario = load_scenario('asymmetric').with_overrides(duration=0.5)
+    columns, checks = analysis.read_run(path)
+    columns = analysis.add_derived_columns(columns, scenario)
+    summary = analysis.summarize(columns, checks, scenario, real_time_factor=3.0)
+    assert summary['roll_error_max_deg'] == pytest.approx(5.0, abs=0.05)
+    assert summary['lift_off_longest_s'][2] == pytest.approx(0.1)
+    assert summary['tipped_over'] is False and summary['non_finite_messages'] == 0
+    json.dumps(summary)
+    analysis.write_timeseries(columns, tmp_path / 'timeseries.csv')
+    back = analysis.read_timeseries(tmp_path / 'timeseries.csv')
+    assert np.allclose(back['gt_roll'], columns['gt_roll'], atol=1e-6)
+    written = plots.write_plots(columns, reference_trajectory(scenario), tmp_path, 'test')
+    assert [p.name for p in written] == ['attitude.png', 'trajectory.png', 'steering.png',
+                                         'contact_loads.png']
+    for png in written:
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and png.stat().st_size > 5000
+
+
+# --- compare ---------------------------------------------------------------------------
+
+def _summary(name, roll, pitch, tipped, **extra):
+    return {'scenario': name, 'posture_mode': 'nominal', 'roll_error_max_deg': roll,
+            'pitch_error_max_deg': pitch, 'tipped_over': tipped,
+            'roll_abs_max_deg': roll, **extra}
+
+
+def test_compare_prints_the_paper_next_to_the_runs(tmp_path, capsys):
+    runs = []
+    for name, roll, tipped in (('asymmetric', 0.6, False), ('asymmetric_rolling', 31.0, True)):
+        for stamp in ('20260101-000000', '20260102-000000'):
+            folder = tmp_path / name / stamp
+            folder.mkdir(parents=True)
+            (folder / 'summary.json').write_text(json.dumps(
+                _summary(name, roll + (stamp[7] == '2'), 0.4, tipped)))
+        runs.append(str(tmp_path / name))
+    assert compare.main(runs) == 0
+    out = capsys.readouterr().out
+    assert 'paper: asymmetric' in out and 'max roll error (deg)' in out
+    assert '1.6' in out   # the latest run of the folder is taken
+    assert 'asymmetric: max roll/pitch error 1.60/0.40 deg' in out and 'reproduced' in out
+    assert 'asymmetric_rolling: max |roll| 32.0 deg, tipped over' in out
+    assert compare.main([str(tmp_path / 'nothing')]) == 1
