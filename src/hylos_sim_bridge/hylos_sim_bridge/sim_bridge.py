@@ -360,7 +360,7 @@ class SimBridge(Node):
         imu = m['imu']
         imu.header.stamp = m['clock'].clock
         roll, pitch = reading.imu_roll_pitch
-        yaw = reading.rpy[2] if self.yaw_known else 0.0
+        yaw = float(reading.rpy[2]) if self.yaw_known else 0.0
         q = quaternion_from_rpy(roll, pitch, yaw)
         o = imu.orientation
         o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])

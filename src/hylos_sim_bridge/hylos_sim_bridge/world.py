@@ -111,6 +111,16 @@ def nominal_wheel_centres(geometry: Geometry, alpha=None, beta=None) -> np.ndarr
     return geometry.hips + reach
 
 
+def _cross(a, b) -> np.ndarray:
+    # np.cross costs tens of microseconds on 3-vectors; this runs per contact point.
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _norm(v) -> float:
+    return math.sqrt(float(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
+
+
 def _matrix(quaternion) -> np.ndarray:
     return np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
 
@@ -417,7 +427,7 @@ class HylosWorld:
             force = (point[9] * normal + point[10] * np.array(point[11])
                      + point[12] * np.array(point[13]))
             forces[wheel] += force
-            torques[wheel] += np.cross(np.array(point[5]) - centres[wheel], force)
+            torques[wheel] += _cross(np.array(point[5]) - centres[wheel], force)
             normals[wheel] += max(point[9], 1e-9) * normal
         norms = np.linalg.norm(normals, axis=1)
         in_contact = norms > 0.0
@@ -436,12 +446,12 @@ class HylosWorld:
             spin_axis = _matrix(link[5])[:, 1]
             n = normals[i]
             m = n - np.dot(n, spin_axis) * spin_axis
-            norm = np.linalg.norm(m)
+            norm = _norm(m)
             if norm < 1e-9:
                 continue
             offset = -r * m / norm
-            v = np.array(link[6]) + np.cross(np.array(link[7]), offset)
-            slip[i] = np.linalg.norm(v - np.dot(v, n) * n)
+            v = np.array(link[6]) + _cross(link[7], offset)
+            slip[i] = _norm(v - np.dot(v, n) * n)
         return slip
 
     def close(self) -> None:
