@@ -1,6 +1,16 @@
 #!/usr/bin/env bash
-# Sets everything up, then runs the main job headless.
+# Sets everything up, then runs the main job headless: the paper's asymmetric-terrain
+# experiment (sec. 4.5, Figs. 15-16) with posture control (`asymmetric`) and in pure
+# rolling mode (`asymmetric_rolling`), each with the bridge and the four nodes in their
+# own processes, then prints the comparison table against the paper. Extra arguments go
+# to both runs (e.g. --speed 0.25). Results: $HYLOS_RESULTS (default ./results).
 set -eo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$HYLOS_ROOT"
-hylos_run hylos_posture model_report "$@"
+RESULTS=${HYLOS_RESULTS:-$HYLOS_ROOT/results}
+for scenario in asymmetric asymmetric_rolling; do
+  echo "[main] run_scenario $scenario"
+  hylos_run hylos_bringup run_scenario "$scenario" --output "$RESULTS" "$@"
+done
+echo
+hylos_run hylos_bringup compare "$RESULTS/asymmetric" "$RESULTS/asymmetric_rolling"

@@ -1,0 +1,122 @@
+"""Closed loop, on ground truth (issue 5 item 5): the bridge and the four nodes in their
+own processes, started by run_scenario exactly as a user runs it. Each scenario runs once
+per module (cached) and several claims are checked on its summary.
+
+Durations are the shortest that still prove each claim: the full crossing of the
+asymmetric terrain for the attitude errors; the rolling run only until the front-left
+wheel is on the raised ground; the slopes a few seconds after the posture converged.
+"""
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
+GROUND_TRUTH_FIGURES = ('roll_error_max_deg', 'roll_error_rms_deg', 'pitch_error_max_deg',
+                        'pitch_error_rms_deg', 'roll_abs_max_deg', 'tipped_over',
+                        'mean_loads_n', 'lift_off_longest_s', 'wheel_slip_max_mps',
+                        'cross_track_max_m', 'cross_track_rms_m', 'final_position_error_m',
+                        'stability_margin_min_deg', 'odometry_drift_m', 'samples')
+
+pytestmark = pytest.mark.closed_loop
+
+
+@pytest.fixture(scope='module')
+def run(tmp_path_factory):
+    """run(scenario, *options, tag='') -> summary dict; each distinct call runs once."""
+    cache = {}
+    root = tmp_path_factory.mktemp('results')
+
+    def _run(scenario, *options, tag=''):
+        key = (scenario, *map(str, options), tag)
+        if key not in cache:
+            out = root / (tag or 'runs')
+            result = subprocess.run(
+                [str(RUNNER), scenario, '--quiet', '--output', str(out), *map(str, options)],
+                capture_output=True, text=True, timeout=280, stdin=subprocess.DEVNULL)
+            assert result.returncode == 0, result.stderr + result.stdout
+            folders = sorted((out / Path(scenario).stem).iterdir())
+            summary = json.loads((folders[-1] / 'summary.json').read_text())
+            summary['_folder'] = str(folders[-1])
+            cache[key] = summary
+        return cache[key]
+
+    return _run
+
+
+def _no_nan_and_complete(summary):
+    assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
+    counts = summary['message_counts']
+    for topic in ('/joint_states', '/joint_commands', '/ground_truth/odom', '/posture',
+                  '/posture_rate', '/cmd_vel', '/odom', '/contact_forces/fl'):
+        assert counts.get(topic, 0) >= 0.9 * summary['samples'], topic
+    folder = Path(summary['_folder'])
+    for name in ('summary.json', 'timeseries.csv', 'attitude.png', 'trajectory.png',
+                 'steering.png', 'contact_loads.png', 'bag/bag_0.mcap', 'bag/metadata.yaml'):
+        assert (folder / name).is_file(), name
+
+
+def test_asymmetric_holds_the_platform_level_within_one_degree(run):
+    s = run('asymmetric')
+    _no_nan_and_complete(s)
+    assert s['duration_s'] >= 37.0          # the whole terrain was crossed
+    assert s['roll_error_max_deg'] <= 1.0, s['roll_error_max_deg']
+    assert s['pitch_error_max_deg'] <= 1.0, s['pitch_error_max_deg']
+    assert not s['tipped_over']
+    assert s['lift_off_max_s'] <= 0.2, s['lift_off_longest_s']
+    assert s['stability_margin_min_deg'] > 0.0
+
+
+def test_asymmetric_rolling_exceeds_ten_degrees_or_tips_over(run):
+    s = run('asymmetric_rolling', '--duration', 16)
+    _no_nan_and_complete(s)
+    assert s['tipped_over'] or s['roll_abs_max_deg'] > 10.0, s['roll_abs_max_deg']
+
+
+def test_asymmetric_at_three_times_the_papers_speed(run):
+    s = run('asymmetric', '--speed', 0.25, '--duration', 14)
+    _no_nan_and_complete(s)
+    assert s['roll_error_max_deg'] <= 2.5 and s['pitch_error_max_deg'] <= 2.5, (
+        s['roll_error_max_deg'], s['pitch_error_max_deg'])
+    assert not s['tipped_over']
+
+
+def test_same_seed_gives_the_same_ground_truth(run):
+    first = run('asymmetric', '--speed', 0.25, '--duration', 14)
+    second = run('asymmetric', '--speed', 0.25, '--duration', 14, tag='repeat')
+    for key in GROUND_TRUTH_FIGURES:
+        assert first.get(key) == second.get(key), key
+
+
+@pytest.mark.parametrize('theta', [0, 45, 90])
+def test_slope_posture_equalises_the_vertical_loads(run, theta):
+    adaptive = run(f'slope_{theta}')
+    nominal = run(f'slope_{theta}', '--posture-control', 'nominal')
+    _no_nan_and_complete(adaptive)
+    _no_nan_and_complete(nominal)
+    assert adaptive['load_max_deviation'] <= 0.10, adaptive['mean_loads_n']
+    assert adaptive['load_spread'] < nominal['load_spread'], (
+        adaptive['mean_loads_n'], nominal['mean_loads_n'])
+    assert not adaptive['tipped_over'] and not nominal['tipped_over']
+    # the slope posture keeps the platform's roll at zero (the loads' left-right balance)
+    assert adaptive['roll_error_rms_deg'] < 1.0
+
+
+def test_curved_path_closed_loop_follows_and_open_loop_drifts(run):
+    closed = run('curved_path', '--trajectory', 'closed_loop')
+    opened = run('curved_path', '--trajectory', 'open_loop')
+    _no_nan_and_complete(closed)
+    _no_nan_and_complete(opened)
+    print(f"\ncurved_path cross-track RMS closed {closed['cross_track_rms_m']:.4f} m, "
+          f"open {opened['cross_track_rms_m']:.4f} m; final error closed "
+          f"{closed['final_position_error_m']:.4f} m, "
+          f"open {opened['final_position_error_m']:.4f} m")
+    assert closed['cross_track_rms_m'] <= 0.02
+    assert closed['final_position_error_m'] <= 0.05
+    assert opened['final_position_error_m'] > closed['final_position_error_m'] + 0.01
+    assert opened['cross_track_rms_m'] > closed['cross_track_rms_m']
+    assert math.isfinite(closed['roll_error_max_deg']) and not closed['tipped_over']
