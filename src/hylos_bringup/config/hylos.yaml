@@ -51,6 +51,7 @@ posture_controller:
     mode: nominal                     # nominal | slope | commanded | off
     gains: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # K_pi (1/s): roll pitch z_g e_fl..e_rr
     rate_limits: [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
+    slope_threshold: 0.005            # rad of slope-angle change before pi_s is recomputed
     # z_g (m) and half_wheelbase (m, e_n / 2) of the nominal and slope postures default to
     # the nominal leg configuration above (0.26, 0.31); set them here to change them.
 trajectory_controller:

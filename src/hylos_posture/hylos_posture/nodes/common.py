@@ -59,6 +59,19 @@ def all_finite(*arrays) -> bool:
     return all(bool(np.isfinite(a).all()) for a in arrays)
 
 
+def plane_quaternion(normal: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) of the smallest rotation taking z onto ``normal`` (the contact_plane
+    orientation: its z axis is the plane normal)."""
+    q = np.array([-normal[1], normal[0], 0.0, 1.0 + normal[2]])
+    norm = np.linalg.norm(q)
+    return np.array([1.0, 0.0, 0.0, 0.0]) if norm < 1e-9 else q / norm
+
+
+def plane_normal_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Third column of the rotation of (x, y, z, w): the contact plane normal."""
+    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+
+
 class StampedBuffer:
     """The last few messages of one topic, ordered by stamp (the lock-step joins of
     DESIGN.md section 5 look inputs up by stamp, never by arrival order)."""
@@ -152,14 +165,14 @@ class JointStateWriter:
         self.msg.header.frame_id = frame_id
         self.msg.name = list(names)
         count = len(names)
-        self._position = array.array('d', [0.0] * count) if position else None
-        self._velocity = array.array('d', [0.0] * count) if velocity else None
-        self.position = np.frombuffer(self._position, dtype=float) if position else None
-        self.velocity = np.frombuffer(self._velocity, dtype=float) if velocity else None
+        self.position = self.velocity = None
+        # The setters may copy: take the numpy views on the arrays the message holds.
         if position:
-            self.msg.position = self._position
+            self.msg.position = array.array('d', [0.0] * count)
+            self.position = np.frombuffer(self.msg.position, dtype=float)
         if velocity:
-            self.msg.velocity = self._velocity
+            self.msg.velocity = array.array('d', [0.0] * count)
+            self.velocity = np.frombuffer(self.msg.velocity, dtype=float)
 
     def stamped(self, stamp) -> JointState:
         """The message with ``stamp`` (a builtin_interfaces/Time, reused as is)."""

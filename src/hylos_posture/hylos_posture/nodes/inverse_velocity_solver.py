@@ -34,13 +34,15 @@ from hylos_posture.nodes.common import (
     all_finite,
     declare_geometry,
     finite_number,
+    plane_normal_from_quaternion,
     run_nodes,
     set_stamp,
     stamp_ns,
 )
-from hylos_posture.nodes.posture_controller import plane_normal_from_quaternion
 
 NAN = float('nan')
+# rad (and unit-normal components): f_0 changes by well under 1 % within this.
+F0_REUSE_TOLERANCE = 2e-3
 # Columns of joint_commands (JOINT_NAMES order) that carry a velocity / a position.
 _VELOCITY_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if not n.endswith('steer')])
 _STEER_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if n.endswith('steer')])
@@ -75,6 +77,20 @@ class InverseVelocitySolverCore:
         self.exact = True
         self.contact_force_gain = 0.0
         self.max_normal_speed = 0.02
+        self._f0_cache = None
+
+    def reference_forces(self, configuration: Configuration) -> np.ndarray:
+        """f_0 of eq. 37 (model.reference_normal_forces), reused while the configuration
+        stays within F0_REUSE_TOLERANCE of the one it was computed for: the force balance
+        costs about as much as the whole inverse-velocity solve and moves slowly."""
+        key = np.concatenate(([configuration.roll, configuration.pitch], configuration.alpha,
+                              configuration.beta, configuration.normals[0]))
+        cache = self._f0_cache
+        if cache is None or np.max(np.abs(key - cache[0])) > F0_REUSE_TOLERANCE:
+            cache = (key, np.asarray(reference_normal_forces(self.geometry, configuration),
+                                     dtype=float))
+            self._f0_cache = cache
+        return cache[1]
 
     def solve(self, configuration: Configuration, plane_normal: np.ndarray,
               cmd_vel: np.ndarray, pi_dot: np.ndarray,
@@ -83,7 +99,7 @@ class InverseVelocitySolverCore:
                                 pi_dot)
         s_n = None
         if self.contact_force_gain > 0.0 and normal_forces is not None:
-            f_0 = reference_normal_forces(self.geometry, configuration)
+            f_0 = self.reference_forces(configuration)
             s_n = np.clip(contact_force_correction(normal_forces, f_0,
                                                    self.contact_force_gain),
                           -self.max_normal_speed, self.max_normal_speed)

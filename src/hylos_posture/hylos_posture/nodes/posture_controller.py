@@ -1,9 +1,10 @@
 """Posture controller: pi_d from the mode, then pi_dot = K_pi (pi_d - pi) (eq. 36).
 
-On each ``posture`` stamped t_k (joined with the ``contact_plane`` of t_k in ``slope``
-mode) it publishes ``posture_rate`` stamped t_k: velocity = pi_dot command, position = the
-(reachable) pi_d it aims at. Modes: ``nominal`` (pi_n, sec. 4.2), ``slope`` (pi_s, sec.
-4.3), ``commanded`` (the latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
+On each ``posture`` stamped t_k, joined with the ``contact_plane`` of t_k (the slope of
+pi_s and the ground that bounds what the legs reach), it publishes ``posture_rate``
+stamped t_k: velocity = pi_dot command, position = the (reachable) pi_d it aims at.
+Modes: ``nominal`` (pi_n, sec. 4.2), ``slope`` (pi_s, sec. 4.3), ``commanded`` (the
+latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
 """
 
 import numpy as np
@@ -19,6 +20,7 @@ from hylos_posture.model.posture import (
     slope_angles,
     slope_posture,
 )
+from hylos_posture.model.rotations import rotation_matrix
 from hylos_posture.nodes.common import (
     QOS,
     WARN,
@@ -32,6 +34,7 @@ from hylos_posture.nodes.common import (
     finite_number,
     finite_vector,
     one_of,
+    plane_normal_from_quaternion,
     run_nodes,
     stamp_ns,
 )
@@ -41,13 +44,13 @@ DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s
 DEFAULT_RATE_LIMITS = [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
 
 
-def plane_normal_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:
-    """Third column of the rotation of (x, y, z, w): the contact plane normal."""
-    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
-
-
 class PostureControllerCore:
-    """Desired posture and the proportional law of eq. 36, without ROS."""
+    """Desired posture and the proportional law of eq. 36, without ROS.
+
+    pi_s costs several milliseconds (a secant search with the legs re-solved), so it is
+    recomputed only when the slope angles move by more than ``slope_threshold`` rad;
+    between updates pi_d is the exact pi_s of slope angles at most that far off.
+    """
 
     def __init__(self, geometry: Geometry):
         self.geometry = geometry
@@ -57,34 +60,52 @@ class PostureControllerCore:
         nominal = np.asarray(nominal_posture(geometry), dtype=float)
         self.z_g = float(nominal[2])
         self.half_wheelbase = float(np.mean(np.abs(nominal[3:])))
+        self.slope_threshold = 0.005
+        self._slope_cache = None
 
     @property
     def nominal(self) -> np.ndarray:
         """pi_n with the configured ground clearance and half wheelbase."""
         return np.concatenate(([0.0, 0.0, self.z_g], SIGN_X * self.half_wheelbase))
 
-    def desired(self, posture: np.ndarray, plane_normal: np.ndarray | None = None,
+    def slope(self, eta: float, theta: float) -> np.ndarray:
+        """pi_s (eq. 34-35 corrected, model.slope_posture) with the update hysteresis."""
+        key = (self.z_g, self.half_wheelbase)
+        cache = self._slope_cache
+        if cache is not None and cache[0] == key:
+            d_theta = abs((theta - cache[2] + np.pi) % (2.0 * np.pi) - np.pi)
+            # theta_s is meaningless on level ground: compare the slope vectors there.
+            if abs(eta - cache[1]) <= self.slope_threshold and (
+                    d_theta * max(eta, cache[1]) <= self.slope_threshold):
+                return cache[3]
+        target = np.asarray(slope_posture(self.geometry, eta, theta, z_g=self.z_g,
+                                          e_n=2.0 * self.half_wheelbase), dtype=float)
+        self._slope_cache = (key, eta, theta, target)
+        return target
+
+    def desired(self, posture: np.ndarray, plane_normal: np.ndarray,
                 setpoint: np.ndarray | None = None) -> np.ndarray:
-        """pi_d of the current mode, clipped to what the legs reach; pi itself (no motion)
-        in ``off`` mode or in ``commanded`` mode before any setpoint."""
+        """pi_d of the current mode, clipped to what the legs reach on the current contact
+        plane; pi itself (no motion) in ``off`` mode or in ``commanded`` mode before any
+        setpoint."""
         if self.mode == 'nominal':
             target = self.nominal
         elif self.mode == 'slope':
-            eta, theta = slope_angles(plane_normal, posture[0], posture[1])
-            target = slope_posture(self.geometry, eta, theta, z_g=self.z_g,
-                                   e_n=2.0 * self.half_wheelbase)
+            target = self.slope(*slope_angles(plane_normal, posture[0], posture[1]))
         elif self.mode == 'commanded' and setpoint is not None:
             target = setpoint
         else:
             return np.array(posture, dtype=float)
-        return np.asarray(reachable_posture(self.geometry, np.asarray(target, float)), float)
+        ground = rotation_matrix(posture[0], posture[1]) @ plane_normal
+        return np.asarray(reachable_posture(self.geometry, np.asarray(target, float),
+                                            ground), float)
 
-    def command(self, posture: np.ndarray, plane_normal: np.ndarray | None = None,
+    def command(self, posture: np.ndarray, plane_normal: np.ndarray,
                 setpoint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(pi_d, pi_dot): pi_dot = K (pi_d - pi) clipped per coordinate; 0 when off."""
-        target = self.desired(posture, plane_normal, setpoint)
         if self.mode == 'off':
-            return target, np.zeros(7)
+            return np.array(posture, dtype=float), np.zeros(7)
+        target = self.desired(posture, plane_normal, setpoint)
         rate = np.asarray(posture_rate(target, posture, self.gains, self.rate_limits), float)
         return target, rate
 
@@ -110,6 +131,8 @@ class PostureController(Node):
         p.add('half_wheelbase', self.core.half_wheelbase, 'desired half wheelbase e_n / 2 (m) '
               'of the nominal and slope postures', finite_number(0.0, 1.0, open_low=True),
               low=0.0, high=1.0)
+        p.add('slope_threshold', 0.005, 'change of the slope angles (rad) that triggers a new '
+              'pi_s', finite_number(0.0, 0.1), low=0.0, high=0.1)
         p.start()
 
         self._posture_index = JointIndex(POSTURE_NAMES)
@@ -132,6 +155,7 @@ class PostureController(Node):
         core.rate_limits = np.array(values['rate_limits'], dtype=float)
         core.z_g = float(values['z_g'])
         core.half_wheelbase = float(values['half_wheelbase'])
+        core.slope_threshold = float(values['slope_threshold'])
         self.diagnostics.values['mode'] = core.mode
 
     def _on_setpoint(self, msg: JointState) -> None:
@@ -175,10 +199,9 @@ class PostureController(Node):
         self._process()
 
     def _process(self) -> None:
-        slope = self.core.mode == 'slope'
         for stamp in sorted(self._pending):
-            normal = self._planes.find(stamp) if slope else None
-            if slope and normal is None:
+            normal = self._planes.find(stamp)
+            if normal is None:
                 continue
             stamp_msg, posture = self._pending.pop(stamp)
             for older in [s for s in self._pending if s < stamp]:

@@ -17,7 +17,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_posture.model.kinematics import Configuration
-from hylos_posture.model.posture import PostureEstimate, direct_kinematics
+from hylos_posture.model.posture import PostureEstimate, direct_kinematics, longitudinal_slope
 from hylos_posture.model.rotations import (
     quaternion_from_rpy,
     rotation_matrix,
@@ -39,6 +39,7 @@ from hylos_posture.nodes.common import (
     all_finite,
     declare_geometry,
     finite_number,
+    plane_quaternion,
     run_nodes,
     stamp_ns,
 )
@@ -54,14 +55,6 @@ STABILITY_NAMES = (
     *(f'normal_force_{leg}' for leg in LEGS),  # N along the contact normal
     'odometry_residual',                       # m/s, rolling-constraint misfit of odometry
 )
-
-
-def plane_quaternion(normal: np.ndarray) -> np.ndarray:
-    """(x, y, z, w) of the smallest rotation taking z onto ``normal`` (the contact_plane
-    orientation: its z axis is the plane normal)."""
-    q = np.array([-normal[1], normal[0], 0.0, 1.0 + normal[2]])
-    norm = np.linalg.norm(q)
-    return np.array([1.0, 0.0, 0.0, 0.0]) if norm < 1e-9 else q / norm
 
 
 @dataclass(frozen=True)
@@ -365,9 +358,9 @@ class StateEstimator(Node):
 
     def _publish_stability(self, stamp_msg, out: EstimatorOutput) -> None:
         estimate = out.estimate
-        eta, theta = float(estimate.slope_angle), float(estimate.slope_direction)
+        eta, theta = float(estimate.eta_s), float(estimate.theta_s)
         values = np.concatenate((
-            [out.margin, eta, theta, np.arcsin(np.clip(np.cos(theta) * np.sin(eta), -1, 1))],
+            [out.margin, eta, theta, longitudinal_slope(eta, theta)],
             out.in_contact.astype(float), out.normal_forces, [out.odometry_residual]))
         writer = self._stability_writer
         writer.position[:] = np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0)
