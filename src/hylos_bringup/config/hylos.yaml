@@ -77,23 +77,20 @@ inverse_velocity_solver:
     max_normal_speed: 0.02            # m/s, clip of s_n
     controller_commands: true         # also the ros2_control style */commands topics
 sim_bridge:
+  # Node-specific entries win over `-p name:=value` (rcl applies `-p` as `/**`), so the
+  # per-run choices (mode, terrain.*, start.*, seed, gui) are left to their code defaults
+  # (lockstep, flat, origin, 0, false) for `-p` or a later --params-file to set.
   ros__parameters:
-    mode: lockstep                    # lockstep | realtime (DESIGN.md section 5)
     physics_rate: 400.0               # Hz; a whole multiple of control_rate
     control_rate: 100.0               # Hz, sensors and commands
-    start_time: 0.0                   # s, sim time of the first step t_0
     step_timeout: 1.0                 # wall s, lockstep wait for the command of a step
     startup_timeout: 60.0             # wall s, lockstep hold of t_0 for a first command
     command_timeout: 0.5              # sim s, realtime: older commands stop legs and wheels
     diagnostics_period: 1.0           # sim s
-    terrain:
-      type: flat                      # flat | slope | asymmetric | rough | heightmap
     friction:
       lateral: 1.0                    # Coulomb coefficient, wheel on ground
       rolling: 0.0
       spinning: 0.0
-    start: {x: 0.0, y: 0.0, yaw: 0.0}
-    seed: 0                           # sensor noise seed
     noise:                            # standard deviations; all 0 = exact readings
       attitude: 0.0                   # rad, inclinometer roll and pitch
       gyro: 0.0                       # rad/s
@@ -101,5 +98,3 @@ sim_bridge:
       encoder_resolution: 0.0         # rad, 0 = no quantisation
       joint_velocity: 0.0             # rad/s
       contact_force: 0.0              # N
-    imu_yaw_known: false
-    gui: false
