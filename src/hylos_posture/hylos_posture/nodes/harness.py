@@ -19,10 +19,8 @@ from sensor_msgs.msg import Imu, JointState
 from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.rotations import quaternion_from_rpy, rotation_matrix
-from hylos_posture.model.statics import contact_forces
+from hylos_posture.model.statics import GRAVITY, contact_forces
 from hylos_posture.nodes.common import QOS, set_stamp, stamp_ns
-
-GRAVITY = 9.80665
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout: float) -> bool:

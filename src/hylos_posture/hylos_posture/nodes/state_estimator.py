@@ -25,7 +25,7 @@ from hylos_posture.model.rotations import (
     t_phi,
 )
 from hylos_posture.model.stability import force_angle_margin
-from hylos_posture.model.statics import centre_of_mass
+from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
 from hylos_posture.nodes.common import (
     ERROR,
@@ -43,8 +43,6 @@ from hylos_posture.nodes.common import (
     run_nodes,
     stamp_ns,
 )
-
-GRAVITY = 9.80665
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (

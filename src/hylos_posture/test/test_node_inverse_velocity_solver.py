@@ -1,0 +1,241 @@
+"""Inverse-velocity solver: the core against the model, and the node's stamp joins,
+cmd_vel selection, time-outs and rejections (in-process, a fresh Context per test)."""
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from hylos_posture.model.geometry import JOINT_NAMES, POSTURE_NAMES, load_default_geometry
+from hylos_posture.model.inverse_velocity import joint_rates_from_u
+from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.posture import direct_kinematics
+from hylos_posture.model.state_velocity import state_velocity
+from hylos_posture.model.velocity import slip_velocity
+from hylos_posture.nodes.common import plane_quaternion, set_stamp
+from hylos_posture.nodes.harness import RobotProbe, command_arrays, spin_until
+from hylos_posture.nodes.inverse_velocity_solver import (
+    InverseVelocitySolver,
+    InverseVelocitySolverCore,
+)
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+GEOMETRY = load_default_geometry()
+R = GEOMETRY.wheel_radius
+ESTIMATE = direct_kinematics(GEOMETRY, 0.0, 0.0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal)
+NORMAL = ESTIMATE.plane_normal
+POSTURE = ESTIMATE.posture
+
+
+def nominal(gamma=None):
+    return Configuration.make(0.0, 0.0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal,
+                              gamma, NORMAL)
+
+
+def residual(configuration, cmd_vel, pi_dot, command):
+    x_dot = state_velocity(configuration, NORMAL, cmd_vel[:2], cmd_vel[2], pi_dot)[:6]
+    return float(np.max(np.abs(slip_velocity(GEOMETRY, configuration, x_dot,
+                                             joint_rates_from_u(command.u)))))
+
+
+def test_forward_speed_gives_wheel_rates_v_over_r():
+    core = InverseVelocitySolverCore(GEOMETRY)
+    command = core.solve(nominal(), NORMAL, np.array([0.1, 0.0, 0.0]), np.zeros(7))
+    u = command.u.reshape(4, 3)
+    np.testing.assert_allclose(u[:, 2], 0.1 / R, atol=1e-9)
+    np.testing.assert_allclose(u[:, :2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(command.gamma, 0.0, atol=1e-9)
+
+
+def test_yaw_rate_gives_tangent_steering():
+    core = InverseVelocitySolverCore(GEOMETRY)
+    command = core.solve(nominal(), NORMAL, np.array([0.0, 0.0, 0.2]), np.zeros(7))
+    points = ESTIMATE.contact_points
+    heading = np.column_stack((np.cos(command.gamma), np.sin(command.gamma)))
+    # Each wheel heads perpendicular to its radius from the turning centre G.
+    np.testing.assert_allclose(np.einsum('ij,ij->i', heading, points[:, :2]), 0.0,
+                               atol=1e-9)
+    speed = np.abs(command.u.reshape(4, 3)[:, 2]) * R
+    np.testing.assert_allclose(speed, 0.2 * np.hypot(points[:, 0], points[:, 1]), rtol=1e-9)
+    assert residual(nominal(command.gamma), np.array([0.0, 0.0, 0.2]), np.zeros(7),
+                    command) < 1e-9
+
+
+def test_roll_rate_needs_steering_and_does_not_slip_once_fed_back():
+    core = InverseVelocitySolverCore(GEOMETRY)
+    pi_dot = np.array([0.1, 0, 0, 0, 0, 0, 0])
+    first = core.solve(nominal(), NORMAL, np.zeros(3), pi_dot)
+    assert np.max(np.abs(first.gamma)) > 1.0
+    assert np.max(np.abs(first.u.reshape(4, 3)[:, :2])) > 1e-3
+    fed_back = nominal(first.gamma)
+    second = core.solve(fed_back, NORMAL, np.zeros(3), pi_dot)
+    assert residual(fed_back, np.zeros(3), pi_dot, second) < 1e-6
+
+
+def test_contact_force_correction_moves_the_overloaded_wheel_out_of_the_ground():
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain = 1e-3
+    f_0 = core.reference_forces(nominal())
+    forces = f_0 + np.array([5.0, -5.0, -5.0, 5.0])
+    command = core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), forces)
+    x_dot = np.zeros(6)
+    slip = slip_velocity(GEOMETRY, nominal(), x_dot, joint_rates_from_u(command.u))
+    np.testing.assert_allclose(slip[:, 2], 1e-3 * np.array([5.0, -5.0, -5.0, 5.0]),
+                               atol=1e-9)
+    core.contact_force_gain = 0.0
+    assert np.all(core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), forces).u == 0.0)
+
+
+@pytest.fixture
+def rig():
+    """A solver node and a probe publishing its inputs, in one fresh Context."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = InverseVelocitySolver(context=ctx, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    probe_node = rclpy.create_node('probe', context=ctx)
+    probe = RobotProbe(probe_node, GEOMETRY)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    executor.add_node(probe_node)
+    topics = ('posture', 'posture_rate', 'contact_plane', 'joint_states', 'cmd_vel')
+    assert spin_until(executor, lambda: all(
+        probe_node.count_subscribers(t) > 0 for t in topics)
+        and probe_node.count_publishers('joint_commands') > 0, 5.0)
+    yield node, probe, executor
+    executor.shutdown()
+    node.destroy_node()
+    probe_node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def publish_inputs(probe, stamp, pi_dot=None, order=('sensors', 'posture', 'plane', 'rate'),
+                   gamma=None):
+    def posture():
+        msg = JointState()
+        set_stamp(msg.header.stamp, stamp)
+        msg.name = list(POSTURE_NAMES)
+        msg.position = [float(v) for v in POSTURE]
+        probe.posture_pub.publish(msg)
+
+    def plane():
+        from geometry_msgs.msg import PoseStamped
+        msg = PoseStamped()
+        set_stamp(msg.header.stamp, stamp)
+        q = plane_quaternion(NORMAL)
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in q)
+        probe.plane_pub.publish(msg)
+
+    def rate():
+        msg = JointState()
+        set_stamp(msg.header.stamp, stamp)
+        msg.name = list(POSTURE_NAMES)
+        msg.position = [float(v) for v in POSTURE]
+        msg.velocity = [float(v) for v in (np.zeros(7) if pi_dot is None else pi_dot)]
+        probe.rate_pub.publish(msg)
+
+    actions = {'sensors': lambda: probe.sensors(stamp, gamma=gamma), 'posture': posture,
+               'plane': plane, 'rate': rate}
+    for name in order:
+        actions[name]()
+
+
+def answer(probe, executor, stamp):
+    assert spin_until(executor, lambda: stamp in probe.commands, 5.0), f'no command at {stamp}'
+    return command_arrays(probe.commands[stamp])
+
+
+MS = 1_000_000
+
+
+def test_node_result_does_not_depend_on_arrival_order(rig):
+    node, probe, executor = rig
+    probe.cmd_vel(5 * MS, 0.1, 0.0, 0.1)
+    spin_until(executor, lambda: node._cmd_vel.newest_stamp == 5 * MS, 5.0)
+    publish_inputs(probe, 10 * MS, np.array([0.05, 0, 0, 0, 0, 0, 0]))
+    first = answer(probe, executor, 10 * MS)
+    publish_inputs(probe, 20 * MS, np.array([0.05, 0, 0, 0, 0, 0, 0]),
+                   order=('rate', 'plane', 'posture', 'sensors'))
+    second = answer(probe, executor, 20 * MS)
+    np.testing.assert_array_equal(first[0], second[0])
+    np.testing.assert_array_equal(first[1], second[1])
+    assert np.all(np.isnan(first[2][[i for i, n in enumerate(JOINT_NAMES)
+                                     if not n.endswith('steer')]]))
+    assert np.all(np.isnan(first[3][2::4]))
+
+
+def test_node_uses_the_cmd_vel_of_the_previous_step_and_times_it_out(rig):
+    node, probe, executor = rig
+    # A cmd_vel stamped t_k is not used at t_k (one step of delay), only later.
+    probe.cmd_vel(10 * MS, 0.1)
+    spin_until(executor, lambda: node._cmd_vel.newest_stamp == 10 * MS, 5.0)
+    publish_inputs(probe, 10 * MS)
+    assert np.all(answer(probe, executor, 10 * MS)[0] == 0.0)
+    publish_inputs(probe, 20 * MS)
+    np.testing.assert_allclose(answer(probe, executor, 20 * MS)[0][2::3], 0.1 / R, rtol=1e-9)
+    # Older than cmd_vel_timeout (0.5 s of stamp time): the horizontal motion stops.
+    publish_inputs(probe, 510 * MS)
+    np.testing.assert_allclose(answer(probe, executor, 510 * MS)[0][2::3], 0.1 / R)
+    publish_inputs(probe, 511 * MS)
+    assert np.all(answer(probe, executor, 511 * MS)[0] == 0.0)
+    # A teleop cmd_vel without a stamp counts as received at the newest sensor stamp.
+    probe.cmd_vel(0, 0.2)
+    spin_until(executor, lambda: node._cmd_vel.newest_stamp == 511 * MS, 5.0)
+    publish_inputs(probe, 521 * MS)
+    np.testing.assert_allclose(answer(probe, executor, 521 * MS)[0][2::3], 0.2 / R)
+
+
+def test_node_rejects_bad_input_and_never_publishes_nan(rig):
+    node, probe, executor = rig
+    probe.cmd_vel(5 * MS, float('nan'))
+    assert spin_until(executor, lambda: 'bad_cmd_vel' in node.diagnostics.rejected, 5.0)
+    bad = JointState()
+    set_stamp(bad.header.stamp, 10 * MS)
+    bad.name = list(POSTURE_NAMES[:6])
+    bad.velocity = [0.0] * 6
+    probe.rate_pub.publish(bad)
+    assert spin_until(executor, lambda: 'bad_posture_rate' in node.diagnostics.rejected, 5.0)
+    publish_inputs(probe, 10 * MS, np.array([math.inf, 0, 0, 0, 0, 0, 0]))
+    spin_until(executor, lambda: node.diagnostics.rejected.get('bad_posture_rate', 0) > 1, 5.0)
+    assert 10 * MS not in probe.commands
+    publish_inputs(probe, 20 * MS)
+    u, gamma, _, _ = answer(probe, executor, 20 * MS)
+    assert np.all(np.isfinite(u)) and np.all(np.isfinite(gamma))
+    status = node.diagnostics.status()
+    assert status.level == b'\x01' and 'rejected' in status.message
+
+
+def test_node_stops_when_posture_rate_is_stale_and_on_shutdown(rig):
+    node, probe, executor = rig
+    probe.cmd_vel(5 * MS, 0.1)
+    spin_until(executor, lambda: node._cmd_vel.newest_stamp == 5 * MS, 5.0)
+    publish_inputs(probe, 10 * MS)
+    assert np.any(answer(probe, executor, 10 * MS)[0] != 0.0)
+    # Sensors go on, posture_rate does not: stop once older than its time-out (0.1 s).
+    probe.sensors(110 * MS)
+    spin_until(executor, lambda: False, 0.2)
+    assert 110 * MS not in probe.commands
+    probe.sensors(111 * MS)
+    u, gamma, _, _ = answer(probe, executor, 111 * MS)
+    assert np.all(u == 0.0)
+    np.testing.assert_array_equal(gamma, probe.commands[10 * MS].position[2::4])
+    received = []
+    probe.on_command = received.append
+    node.on_shutdown()
+    assert spin_until(executor, lambda: received, 5.0)
+    assert np.all(command_arrays(received[0])[0] == 0.0)
+
+
+def test_node_refuses_invalid_parameters(rig):
+    node = rig[0]
+    for name, value in (('cmd_vel_timeout', -1.0), ('contact_force_gain', 1.0),
+                        ('damping', float('nan'))):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful, name
+    assert node.get_parameter('cmd_vel_timeout').value == 0.5
+    assert node.set_parameters([Parameter('contact_force_gain', value=0.0)])[0].successful
+    assert node.core.contact_force_gain == 0.0
