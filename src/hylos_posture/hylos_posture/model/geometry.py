@@ -169,7 +169,7 @@ def _flatten(mapping: Mapping, prefix: str = '') -> dict:
 
 def default_config_path() -> Path:
     """hylos.yaml in the source tree (tests) or in the installed share folder."""
-    source = Path(__file__).resolve().parents[4] / 'hylos_bringup' / 'config' / 'hylos.yaml'
+    source = Path(__file__).resolve().parents[3] / 'hylos_bringup' / 'config' / 'hylos.yaml'
     if source.is_file():
         return source
     try:

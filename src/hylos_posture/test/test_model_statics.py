@@ -1,0 +1,126 @@
+"""Quasi-static model (eq. 14-16) and the control laws (eq. 36-37)."""
+
+import numpy as np
+import pytest
+from hylos_posture.model.control import (
+    contact_force_correction,
+    posture_rate,
+    reference_normal_forces,
+)
+from hylos_posture.model.geometry import load_default_geometry
+from hylos_posture.model.kinematics import Configuration, leg_kinematics
+from hylos_posture.model.sampling import random_configuration
+from hylos_posture.model.statics import (
+    centre_of_mass,
+    contact_forces,
+    gravity_wrench,
+    joint_torques,
+    leg_weight_forces,
+    vertical_load_spread,
+)
+from hylos_posture.model.velocity import joint_jacobian
+
+GEOMETRY = load_default_geometry()
+WEIGHT = GEOMETRY.total_mass * 9.81
+
+
+def test_centre_of_mass_at_nominal():
+    # Legs are front/rear and left/right symmetric: only z moves, by the leg masses.
+    c = Configuration.nominal(GEOMETRY)
+    leg_z = (GEOMETRY.mass_link1 * 0.0 + GEOMETRY.mass_link2 * -0.1 +
+             GEOMETRY.mass_wheel * -0.2) * 4
+    np.testing.assert_allclose(centre_of_mass(GEOMETRY, c.alpha, c.beta),
+                               [0.0, 0.0, leg_z / GEOMETRY.total_mass], atol=1e-15)
+
+
+def test_equal_loads_on_flat_ground_at_nominal():
+    forces = contact_forces(GEOMETRY, Configuration.nominal(GEOMETRY))
+    np.testing.assert_allclose(forces.vertical_loads, WEIGHT / 4, rtol=1e-12)
+    np.testing.assert_allclose(forces.forces[:, :2], 0.0, atol=1e-12)
+    assert vertical_load_spread(forces.vertical_loads) < 1e-12
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_forces_balance_the_weight_and_both_methods_agree(seed):
+    c = random_configuration(GEOMETRY, np.random.default_rng(seed))
+    least = contact_forces(GEOMETRY, c)
+    waldron = contact_forces(GEOMETRY, c, method='zero_interaction')
+    assert least.residual < 1e-9 and waldron.residual < 1e-9
+    np.testing.assert_allclose(least.forces, waldron.forces, atol=1e-9)
+    # Force and moment balance about G in base_link, with the weight at the robot's COM.
+    weight = c.rotation.T @ np.array([0.0, 0.0, -WEIGHT])
+    com = centre_of_mass(GEOMETRY, c.alpha, c.beta)
+    points = leg_kinematics(GEOMETRY, c).contact_points
+    np.testing.assert_allclose(least.forces_base.sum(axis=0), -weight, atol=1e-9)
+    np.testing.assert_allclose(np.cross(points, least.forces_base).sum(axis=0),
+                               -np.cross(com, weight), atol=1e-9)
+    assert least.vertical_loads.sum() == pytest.approx(WEIGHT)
+    # Zero interaction: no pair of contacts squeezes or pulls each other.
+    for i in range(4):
+        for j in range(i + 1, 4):
+            chord = points[i] - points[j]
+            assert abs((least.forces_base[i] - least.forces_base[j]) @ chord) < 1e-9
+
+
+def test_gravity_wrench_sign_follows_eq15():
+    c = Configuration.nominal(GEOMETRY, pitch=0.2)
+    w = gravity_wrench(GEOMETRY, c)
+    np.testing.assert_allclose(w[:3], [0.0, 0.0, WEIGHT])
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_joint_torques_satisfy_virtual_work(seed):
+    """tau . Theta_dot + f . (J Theta_dot) + w_s . Theta_dot = 0 for any Theta_dot, and
+    the wheel torque is r f_t."""
+    rng = np.random.default_rng(seed)
+    c = random_configuration(GEOMETRY, rng)
+    forces = contact_forces(GEOMETRY, c).forces
+    tau = joint_torques(GEOMETRY, c, forces)
+    jac = joint_jacobian(leg_kinematics(GEOMETRY, c), GEOMETRY)
+    rates = rng.normal(size=16)
+    power = tau @ rates + forces.reshape(12) @ (jac @ rates) + \
+        leg_weight_forces(GEOMETRY, c) @ rates
+    assert abs(power) < 1e-9
+    np.testing.assert_allclose(tau.reshape(4, 4)[:, 3], GEOMETRY.wheel_radius * forces[:, 0])
+
+
+def test_front_hip_pushes_down_at_nominal():
+    c = Configuration.nominal(GEOMETRY)
+    tau = joint_torques(GEOMETRY, c, contact_forces(GEOMETRY, c).forces).reshape(4, 4)
+    # Ground pushes the wheel up, which would raise link 1 (alpha up): tau_alpha < 0.
+    assert tau[0, 0] < -1.0 and tau[1, 0] < -1.0
+    # Rear legs mirror the front: alpha near pi, so the torque sign flips.
+    assert tau[2, 0] > 1.0 and tau[3, 0] > 1.0
+
+
+def test_vertical_load_spread_and_bad_input():
+    assert vertical_load_spread([10, 20, 30, 40]) == pytest.approx(30 / 25)
+    with pytest.raises(ValueError, match='positive mean'):
+        vertical_load_spread([0, 0, 0, 0])
+    with pytest.raises(ValueError, match='method'):
+        contact_forces(GEOMETRY, Configuration.nominal(GEOMETRY), method='magic')
+
+
+def test_posture_rate_is_proportional_and_clipped():
+    pi = np.zeros(7)
+    pi_d = np.array([0.1, -0.2, 0.3, 0.01, -0.01, 0.0, 1.0])
+    gains = np.full(7, 2.0)
+    limits = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.5])
+    np.testing.assert_allclose(posture_rate(pi_d, pi, gains, limits),
+                               [0.2, -0.4, 0.6, 0.02, -0.02, 0.0, 0.5])
+    with pytest.raises(ValueError, match='non-negative'):
+        posture_rate(pi_d, pi, -gains, limits)
+    with pytest.raises(ValueError, match='shape'):
+        posture_rate(pi_d[:6], pi, gains, limits)
+
+
+def test_contact_force_correction_unloads_an_overloaded_wheel():
+    c = Configuration.nominal(GEOMETRY)
+    f_0 = reference_normal_forces(GEOMETRY, c)
+    np.testing.assert_allclose(f_0, WEIGHT / 4)
+    f_n = f_0 + np.array([10.0, -10.0, 0.0, 0.0])
+    s_n = contact_force_correction(f_n, f_0, 1e-3)
+    np.testing.assert_allclose(s_n, [0.01, -0.01, 0.0, 0.0])
+    np.testing.assert_allclose(contact_force_correction(f_n, f_0, 1e-3 * np.eye(4)), s_n)
+    with pytest.raises(ValueError):
+        contact_force_correction(f_n, f_0, np.eye(3))
