@@ -45,6 +45,7 @@ from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
 MODES = ('lockstep', 'realtime')
 TIMER_PERIOD = 0.02          # wall seconds between time-out checks
 REPUBLISH_PERIOD = 0.1       # wall seconds between repeats of t_0 at start-up
+EXTRA_DIAGNOSTICS_PERIOD = 0.1   # sim seconds between diagnostics sent on a rejection
 LOG_THROTTLE = 2.0           # wall seconds between two log lines of one kind
 TIP_OVER_ANGLE = math.radians(60.0)
 UNKNOWN_YAW_VARIANCE = 1.0e6
@@ -170,7 +171,7 @@ class SimBridge(Node):
         self._published_at = time.monotonic()
         self._last_republish = time.monotonic()
         self._last_diag_ns = None
-        self._last_extra_diag = 0.0
+        self._last_extra_diag = -NANO
         self._rtf_mark = (time.monotonic(), self.start_ns)
         self._rtf = 0.0
 
@@ -430,9 +431,9 @@ class SimBridge(Node):
         self._recent_problem = True
         self._throttled('reject', f'joint_commands rejected ({self._rejected} so far): '
                                   f'{reason}; the last valid command stays in force')
-        now = time.monotonic()
-        if now - self._last_extra_diag >= 0.2:
-            self._last_extra_diag = now
+        # Report at once, but at most every EXTRA_DIAGNOSTICS_PERIOD of sim time.
+        if self.stamp_ns - self._last_extra_diag >= EXTRA_DIAGNOSTICS_PERIOD * NANO:
+            self._last_extra_diag = self.stamp_ns
             self._publish_diagnostics()
 
     def _on_command(self, msg: JointState) -> None:
@@ -486,6 +487,7 @@ class SimBridge(Node):
             elif now - self._last_republish >= REPUBLISH_PERIOD:
                 self._last_republish = now
                 self._publish_messages()
+                self._publish_diagnostics()
             return
         if now - self._published_at > self._timeouts['step_timeout']:
             self._step_timeouts += 1
@@ -494,6 +496,7 @@ class SimBridge(Node):
                             f'within {self._timeouts["step_timeout"]:g} s: holding the last '
                             'command')
             self._advance()
+            self._publish_diagnostics()
 
     # -- diagnostics ------------------------------------------------------------------
 
