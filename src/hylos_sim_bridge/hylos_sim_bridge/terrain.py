@@ -132,7 +132,7 @@ def asymmetric_profile(x, height: float = 0.15, start: float = 0.4,
 def asymmetric(height: float = 0.15, start: float = 0.4, ramp_length: float = 0.6,
                plateau_length: float = 1.0, bump_height: float = 0.015,
                bump_length: float = 0.25, edge_y: float = 0.0, edge_width: float = 0.1,
-               cell_size: float = 0.02) -> Terrain:
+               cell_size: float = 0.04) -> Terrain:
     """Bumps and ramps under the left wheel track only, after the paper's Fig. 15.
 
     Along x (for a rover at y = 0 heading +x, left track at y = +Ly/2): level until

@@ -73,7 +73,10 @@ class Readings:
     """Everything the robot senses at one instant, plus the ground truth.
 
     Vectors with a leg axis are (4, ...) in the order fl, fr, rl, rr; joints are (16,)
-    in JOINT_NAMES order. ``contact_force`` is the force the ground applies on each
+    in JOINT_NAMES order (``joint_effort``: the motor torques of the last physics step).
+    The IMU reads roll and pitch, the body rate in base_link and the specific force
+    R^T (a + g) in base_link, a being the mean acceleration of G since the previous
+    reading. ``contact_force`` is the force the ground applies on each
     wheel (sum over its contact points of the normal and both friction forces) in
     base_link, ``contact_torque`` its moment about the wheel centre, in base_link.
     """
