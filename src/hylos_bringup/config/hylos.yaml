@@ -79,7 +79,8 @@ inverse_velocity_solver:
 sim_bridge:
   # Node-specific entries win over `-p name:=value` (rcl applies `-p` as `/**`), so the
   # per-run choices (mode, terrain.*, start.*, seed, gui) are left to their code defaults
-  # (lockstep, flat, origin, 0, false) for `-p` or a later --params-file to set.
+  # (lockstep, flat, origin, 0, false) for `-p` to set; override the values below with
+  # `-p sim_bridge:name:=value` or a later --params-file.
   ros__parameters:
     physics_rate: 400.0               # Hz; a whole multiple of control_rate
     control_rate: 100.0               # Hz, sensors and commands

@@ -123,3 +123,23 @@ def test_steering_axis_is_a_i_and_positive_gamma_turns_the_heading_left(world):
         c.getLinkState(world.robot, world.wheel_links[0])[5])).reshape(3, 3)[:, 1]
     heading = np.cross(y_fl, [0.0, 0.0, 1.0])
     assert heading[1] > 0.3 and heading[0] > 0.0     # nominal: gamma > 0 heads left
+
+
+def test_pybullet_agrees_with_the_suite_leg_model(world):
+    from hylos_posture.model.leg import wheel_axes, wheel_centres
+    c = world.client
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        alpha = rng.uniform(GEOMETRY.alpha_min, GEOMETRY.alpha_max)
+        beta = rng.uniform(GEOMETRY.beta_min, GEOMETRY.beta_max)
+        gamma = rng.uniform(GEOMETRY.steer_min, GEOMETRY.steer_max, 4)
+        _set_legs(world, alpha, beta, gamma)
+        origin, rotation = _base_frame(world)
+        centres = wheel_centres(GEOMETRY, alpha, beta)
+        axes = wheel_axes(alpha, beta, gamma)
+        for i, link in enumerate(world.wheel_links):
+            state = c.getLinkState(world.robot, link)
+            assert rotation.T @ (np.array(state[4]) - origin) == pytest.approx(centres[i],
+                                                                              abs=1e-6)
+            y_i = np.array(c.getMatrixFromQuaternion(state[5])).reshape(3, 3)[:, 1]
+            assert rotation.T @ y_i == pytest.approx(axes[i], abs=1e-6)
