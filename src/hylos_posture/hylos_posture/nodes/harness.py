@@ -174,3 +174,105 @@ def command_arrays(msg: JointState):
     legs_p, legs_v = position.reshape(4, 4), velocity.reshape(4, 4)
     u = legs_v[:, [0, 1, 3]].reshape(12)
     return u, legs_p[:, 2].copy(), position, velocity
+
+
+class ProbeRig:
+    """Installed node executables in their own processes, in a leased ROS domain, and a
+    :class:`RobotProbe` talking to them from this process (tests and benchmarks).
+
+    Use as a context manager; every process is stopped by pid on exit.
+    """
+
+    def __init__(self, executables, log_dir, extra_args=(), params_file=None,
+                 executor_factory=None):
+        from pathlib import Path
+
+        from hylos_posture.model.geometry import default_config_path, load_default_geometry
+        self.executables = list(executables)
+        self.log_dir = Path(log_dir)
+        self.extra_args = list(extra_args)
+        self.params_file = str(params_file or default_config_path())
+        self.geometry = load_default_geometry()
+        self.executor_factory = executor_factory
+        self.processes = []
+        self._lease = None
+        self.context = None
+        self._stamp = 0
+
+    def __enter__(self) -> 'ProbeRig':
+        import rclpy
+        from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        self._lease = lease_domain_id()
+        try:
+            self.domain_id = self._lease.domain_id
+            env = ros_environment(self.domain_id, self.log_dir / 'ros_log')
+            for name in self.executables:
+                args = ['--ros-args', '--params-file', self.params_file, *self.extra_args]
+                self.processes.append(node_process('hylos_posture', name, env, args,
+                                                   self.log_dir / f'{name}.log').start())
+            self.context = Context()
+            rclpy.init(context=self.context, domain_id=self.domain_id)
+            self.node = rclpy.create_node('robot_probe', context=self.context)
+            self.probe = RobotProbe(self.node, self.geometry)
+            factory = self.executor_factory or SingleThreadedExecutor
+            self.executor = factory(context=self.context)
+            self.executor.add_node(self.node)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import rclpy
+        if self.context is not None:
+            try:
+                self.executor.shutdown()
+                self.node.destroy_node()
+            finally:
+                rclpy.try_shutdown(context=self.context)
+                self.context = None
+        for process in reversed(self.processes):
+            process.stop()
+        if self._lease is not None:
+            self._lease.release()
+            self._lease = None
+
+    def log_tails(self) -> str:
+        return '\n'.join(f'--- {p.name}\n{p.log_tail()}' for p in self.processes)
+
+    def wait_for_graph(self, subscribers: dict, publishers: dict, timeout: float = 30.0
+                       ) -> bool:
+        """Until every topic has at least the given numbers of subscribers / publishers."""
+        node = self.node
+
+        def ready():
+            if any(not p.running for p in self.processes):
+                raise RuntimeError('a node process died:\n' + self.log_tails())
+            return (all(node.count_subscribers(t) >= n for t, n in subscribers.items())
+                    and all(node.count_publishers(t) >= n for t, n in publishers.items()))
+
+        return spin_until(self.executor, ready, timeout)
+
+    def next_stamp(self, period_ns: int = 10_000_000) -> int:
+        """Stamps on the wall clock (the nodes' clock), at least one period apart."""
+        self._stamp = max(time.time_ns(), self._stamp + period_ns)
+        return self._stamp
+
+    def spin_for(self, seconds: float) -> None:
+        spin_until(self.executor, lambda: False, seconds)
+
+    def set_parameters(self, node_name: str, parameters, timeout: float = 10.0):
+        """Set parameters of a remote node; the list of SetParametersResult."""
+        from rclpy.parameter_client import AsyncParameterClient
+        clients = self.__dict__.setdefault('_parameter_clients', {})
+        if node_name not in clients:
+            clients[node_name] = AsyncParameterClient(self.node, node_name)
+        client = clients[node_name]
+        if not spin_until(self.executor, client.services_are_ready, timeout):
+            raise TimeoutError(f'no parameter services of {node_name}')
+        future = client.set_parameters(parameters)
+        if not spin_until(self.executor, future.done, timeout):
+            raise TimeoutError(f'set_parameters of {node_name} timed out')
+        return future.result().results

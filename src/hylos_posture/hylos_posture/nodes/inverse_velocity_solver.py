@@ -285,16 +285,16 @@ class InverseVelocitySolver(Node):
 
     def _on_posture_rate(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
+        try:
+            _, rate = self._rate_index.read(msg, need_velocity=True)
+        except ValueError as error:
+            self.diagnostics.reject('bad_posture_rate', str(error))
+            return
         if self._last_solved is not None and stamp <= self._last_solved:
             if stamp == self._last_solved:  # a lock-step repeat: same input, same answer
                 self.command_pub.publish(self._writer.msg)
             else:
                 self.diagnostics.reject('out_of_order', f'posture_rate stamp {stamp} ns')
-            return
-        try:
-            _, rate = self._rate_index.read(msg, need_velocity=True)
-        except ValueError as error:
-            self.diagnostics.reject('bad_posture_rate', str(error))
             return
         self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
         self._pending[stamp] = (msg.header.stamp, rate)

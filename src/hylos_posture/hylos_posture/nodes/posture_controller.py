@@ -181,16 +181,16 @@ class PostureController(Node):
 
     def _on_posture(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
+        try:
+            posture, _ = self._posture_index.read(msg, need_velocity=False)
+        except ValueError as error:
+            self.diagnostics.reject('bad_posture', str(error))
+            return
         if self._last_stamp is not None and stamp <= self._last_stamp:
             if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
                 self.rate_pub.publish(self._writer.msg)
             else:
                 self.diagnostics.reject('out_of_order', f'posture stamp {stamp} ns')
-            return
-        try:
-            posture, _ = self._posture_index.read(msg, need_velocity=False)
-        except ValueError as error:
-            self.diagnostics.reject('bad_posture', str(error))
             return
         self._pending[stamp] = (msg.header.stamp, posture)
         if len(self._pending) > 8:

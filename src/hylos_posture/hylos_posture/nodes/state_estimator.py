@@ -24,7 +24,6 @@ from hylos_posture.model.rotations import (
     rpy_from_quaternion,
     t_phi,
 )
-from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
 from hylos_posture.nodes.common import (
@@ -43,6 +42,7 @@ from hylos_posture.nodes.common import (
     run_nodes,
     stamp_ns,
 )
+from hylos_posture.nodes.stability_margin import force_angle_margin
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (
@@ -157,7 +157,8 @@ class StateEstimatorCore:
         com = centre_of_mass(self.geometry, alpha, beta)
         weight = rotation_matrix(roll, pitch).T @ np.array(
             [0.0, 0.0, -self.geometry.total_mass * GRAVITY])
-        result = force_angle_margin(contact_points[in_contact], com, weight)
+        result = force_angle_margin(contact_points[in_contact], com, weight,
+                                    np.flatnonzero(in_contact))
         return float(result.margin_rad)
 
 
@@ -234,6 +235,11 @@ class StateEstimator(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
+        try:
+            position, velocity = self._joints.read(msg)
+        except ValueError as error:
+            self.diagnostics.reject('bad_joint_states', str(error))
+            return
         if self._last_stamp is not None and stamp <= self._last_stamp:
             if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
                 self.plane_pub.publish(self._plane)
@@ -242,11 +248,6 @@ class StateEstimator(Node):
                 self.stability_pub.publish(self._stability_writer.msg)
             else:
                 self.diagnostics.reject('out_of_order', f'joint_states stamp {stamp} ns')
-            return
-        try:
-            position, velocity = self._joints.read(msg)
-        except ValueError as error:
-            self.diagnostics.reject('bad_joint_states', str(error))
             return
         self._pending[stamp] = (msg.header.stamp, position, velocity)
         if len(self._pending) > 8:

@@ -257,13 +257,6 @@ class TrajectoryController(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         stamp = stamp_ns(msg.header.stamp)
-        if self._last_stamp is not None and stamp <= self._last_stamp:
-            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
-                self.cmd_pub.publish(self._cmd)
-                self.error_pub.publish(self._errors.msg)
-            else:
-                self.diagnostics.reject('out_of_order', f'odom stamp {stamp} ns')
-            return
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
         try:
             yaw = rpy_from_quaternion(np.array([o.x, o.y, o.z, o.w]))[2]
@@ -273,6 +266,13 @@ class TrajectoryController(Node):
         pose = np.array([p.x, p.y, yaw])
         if not np.isfinite(pose).all():
             self.diagnostics.reject('bad_odom', 'non-finite pose')
+            return
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
+                self.cmd_pub.publish(self._cmd)
+                self.error_pub.publish(self._errors.msg)
+            else:
+                self.diagnostics.reject('out_of_order', f'odom stamp {stamp} ns')
             return
         if self._untimed is not None and self.core.path is None:
             self.core.set_path(ReferencePath.timed(stamp * 1e-9, *self._untimed,

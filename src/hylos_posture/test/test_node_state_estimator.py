@@ -1,0 +1,172 @@
+"""State estimator: posture against the direct model, odometry, pi_dot, contact flags,
+stamp pairing and rejections (in-process, a fresh Context per test)."""
+
+import numpy as np
+import pytest
+import rclpy
+from hylos_posture.model.geometry import JOINT_NAMES, load_default_geometry
+from hylos_posture.model.posture import direct_kinematics
+from hylos_posture.model.rotations import rotation_matrix
+from hylos_posture.nodes.common import set_stamp, stamp_ns
+from hylos_posture.nodes.harness import RobotProbe, spin_until
+from hylos_posture.nodes.state_estimator import (
+    STABILITY_NAMES,
+    StateEstimator,
+    StateEstimatorCore,
+)
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+GEOMETRY = load_default_geometry()
+R = GEOMETRY.wheel_radius
+MS = 1_000_000
+ALPHA = GEOMETRY.alpha_nominal + np.array([0.05, -0.02, 0.03, -0.04])
+BETA = GEOMETRY.beta_nominal + np.array([-0.03, 0.01, 0.02, 0.05])
+
+
+def joints(alpha=ALPHA, beta=BETA, gamma=None, rates=None):
+    gamma = np.zeros(4) if gamma is None else gamma
+    rates = np.zeros(16) if rates is None else rates
+    return np.column_stack((alpha, beta, gamma, np.zeros(4))).reshape(16), rates
+
+
+def forward(speed):
+    rates = np.zeros(16)
+    rates[3::4] = speed / R
+    return rates
+
+
+def test_posture_is_the_direct_kinematics():
+    core = StateEstimatorCore(GEOMETRY)
+    position, rates = joints(gamma=np.array([0.1, -0.1, 0.2, 0.0]))
+    out = core.update(0, position, rates, 0.05, -0.03, np.zeros(3))
+    expected = direct_kinematics(GEOMETRY, 0.05, -0.03, ALPHA, BETA,
+                                 np.array([0.1, -0.1, 0.2, 0.0]))
+    np.testing.assert_allclose(out.estimate.posture, expected.posture, atol=1e-12)
+    np.testing.assert_allclose(out.estimate.plane_normal, expected.plane_normal, atol=1e-12)
+    assert out.margin > 0.3 and np.all(out.in_contact)
+
+
+def test_odometry_integrates_a_straight_and_a_turning_motion():
+    core = StateEstimatorCore(GEOMETRY)
+    nominal_alpha, nominal_beta = GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal
+    position, _ = joints(nominal_alpha, nominal_beta)
+    for k in range(201):
+        out = core.update(k * 10 * MS, position, forward(0.1), 0.0, 0.0, np.zeros(3))
+    np.testing.assert_allclose(out.position, [0.2, 0.0, 0.0], atol=2e-3 * 0.2)
+    np.testing.assert_allclose(out.linear_velocity, [0.1, 0.0, 0.0], atol=1e-9)
+    assert out.odometry_residual < 1e-9
+    # Turning on the spot: yaw from the gyro, no translation.
+    core.reset()
+    estimate = direct_kinematics(GEOMETRY, 0.0, 0.0, nominal_alpha, nominal_beta)
+    p = estimate.contact_points
+    gamma = np.arctan(-p[:, 0] / p[:, 1])
+    rates = np.zeros(16)
+    # Wheel speed w |p| along the heading (cos g, sin g), which is w (-y, x) / |p| up to sign.
+    heading = np.column_stack((np.cos(gamma), np.sin(gamma)))
+    rates[3::4] = 0.2 * np.einsum('ij,ij->i', heading, np.column_stack((-p[:, 1], p[:, 0]))) / R
+    position, _ = joints(nominal_alpha, nominal_beta, gamma)
+    for k in range(101):
+        out = core.update(k * 10 * MS, position, rates, 0.0, 0.0, np.array([0.0, 0.0, 0.2]))
+    assert out.attitude[2] == pytest.approx(0.2, rel=1e-9)
+    np.testing.assert_allclose(out.position, 0.0, atol=1e-9)
+
+
+def test_posture_rate_estimate_follows_a_leg_motion():
+    core = StateEstimatorCore(GEOMETRY, rate_time_constant=0.02)
+    outputs = []
+    for k in range(50):
+        alpha = GEOMETRY.alpha_nominal + np.array([1, 1, -1, -1]) * 0.001 * k
+        position, _ = joints(alpha, GEOMETRY.beta_nominal)
+        outputs.append(core.update(k * 10 * MS, position, np.zeros(16), 0.0, 0.0, np.zeros(3)))
+    true_rate = (outputs[-1].estimate.posture - outputs[-2].estimate.posture) / 0.01
+    np.testing.assert_allclose(outputs[-1].posture_rate, true_rate, atol=1e-3)
+    assert abs(true_rate[2]) > 0.01
+
+
+def test_a_wheel_without_load_is_flagged_and_leaves_three_in_the_margin():
+    core = StateEstimatorCore(GEOMETRY)
+    position, rates = joints(GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal)
+    forces = np.tile([0.0, 0.0, 29.0], (4, 1))
+    full = core.update(0, position, rates, 0.0, 0.0, np.zeros(3), forces)
+    forces[1] = 0.0
+    lifted = core.update(10 * MS, position, rates, 0.0, 0.0, np.zeros(3), forces)
+    assert list(lifted.in_contact) == [True, False, True, True]
+    # The fl-rr diagonal of the rectangle runs under the centred COM: marginal on three.
+    assert abs(lifted.margin) < 1e-9 < full.margin
+    forces[[1, 2]] = 0.0
+    assert core.update(20 * MS, position, rates, 0.0, 0.0, np.zeros(3), forces).margin == 0.0
+
+
+@pytest.fixture
+def rig():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = StateEstimator(context=ctx, parameter_overrides=[Parameter('use_sim_time',
+                                                                      value=True)])
+    probe_node = rclpy.create_node('probe', context=ctx)
+    probe = RobotProbe(probe_node, GEOMETRY)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    executor.add_node(probe_node)
+    assert spin_until(executor, lambda: all(
+        probe_node.count_subscribers(t) > 0 for t in ('joint_states', 'imu'))
+        and probe_node.count_publishers('posture') > 0, 5.0)
+    yield node, probe, executor
+    executor.shutdown()
+    node.destroy_node()
+    probe_node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_node_pairs_joint_states_with_the_imu_of_the_same_stamp(rig):
+    node, probe, executor = rig
+    probe.sensors(10 * MS, ALPHA, BETA, roll=0.05)
+    posture = probe.history.setdefault('posture', {})
+    assert spin_until(executor, lambda: 10 * MS in posture, 5.0)
+    expected = direct_kinematics(GEOMETRY, 0.05, 0.0, ALPHA, BETA).posture
+    np.testing.assert_allclose(posture[10 * MS].position, expected, atol=1e-12)
+    # joint_states of t = 20 ms with only the imu of 10 ms around: no estimate yet.
+    set_stamp(probe._joint_msg.header.stamp, 20 * MS)
+    probe.joint_pub.publish(probe._joint_msg)
+    spin_until(executor, lambda: False, 0.2)
+    assert 20 * MS not in posture
+    probe.sensors(20 * MS, ALPHA, BETA, roll=-0.02)
+    assert spin_until(executor, lambda: 20 * MS in posture, 5.0)
+    assert posture[20 * MS].position[0] == pytest.approx(-0.02)
+    for topic in ('contact_plane', 'odom', 'stability_margin'):
+        assert spin_until(executor, lambda t=topic: 20 * MS in probe.history.get(t, {}), 5.0)
+    stability = probe.history['stability_margin'][20 * MS]
+    assert list(stability.name) == list(STABILITY_NAMES)
+    values = np.asarray(stability.position)
+    assert values[0] > 0.3 and np.all(values[4:8] == 1.0)
+    # Normal forces: the weight's static distribution, projected on the plane normal.
+    normal = direct_kinematics(GEOMETRY, -0.02, 0.0, ALPHA, BETA).plane_normal
+    vertical = (rotation_matrix(-0.02, 0.0) @ normal)[2]
+    assert np.sum(values[8:12]) == pytest.approx(GEOMETRY.total_mass * 9.81 * vertical,
+                                                 rel=1e-9)
+
+
+def test_node_rejects_bad_and_out_of_order_input(rig):
+    node, probe, executor = rig
+    probe.sensors(30 * MS)
+    assert spin_until(executor, lambda: 30 * MS in probe.history.get('posture', {}), 5.0)
+    probe.sensors(20 * MS)
+    assert spin_until(executor, lambda: 'out_of_order' in node.diagnostics.rejected, 5.0)
+    bad = JointState(name=list(JOINT_NAMES), position=[float('nan')] * 16,
+                     velocity=[0.0] * 16)
+    set_stamp(bad.header.stamp, 40 * MS)
+    probe.joint_pub.publish(bad)
+    assert spin_until(executor, lambda: 'bad_joint_states' in node.diagnostics.rejected, 5.0)
+    short = JointState(header=bad.header, name=list(JOINT_NAMES[:15]), position=[0.0] * 15,
+                       velocity=[0.0] * 15)
+    probe.joint_pub.publish(short)
+    assert spin_until(executor, lambda: node.diagnostics.rejected['bad_joint_states'] > 1, 5.0)
+    spin_until(executor, lambda: False, 0.1)
+    assert 40 * MS not in probe.history['posture']
+    assert 'missing joints' in node.diagnostics.last_rejection
+    for msg in probe.history['posture'].values():
+        assert np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.velocity))
+    assert all(stamp_ns(m.header.stamp) in (30 * MS,) for m in probe.history['posture'].values())
