@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import Configuration, LegKinematics
-from .rotations import rotation_matrix, t_phi
 from .velocity import joint_jacobian, locomotion_matrix
 
 _LEG_ROWS = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -109,206 +108,281 @@ def _failure(configuration: Configuration, reason: str) -> InverseVelocitySoluti
                                    np.zeros(16), math.inf, math.inf, False, reason, 0.0)
 
 
-class _Legs:
-    """The gamma-independent part of the four leg problems, as (4,) component arrays."""
+def _platform_twist(roll: float, pitch: float, xi: list) -> tuple:
+    """v = R^T rho_dot and omega = T_phi phi_dot (eq. 2-5, yaw 0) as floats."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    rx, ry, rz, d_roll, d_pitch, d_yaw = xi[:6]
+    v = (cp * rx - sp * rz, sp * sr * rx + cr * ry + cp * sr * rz,
+         sp * cr * rx - sr * ry + cp * cr * rz)
+    w = (d_roll - sp * d_yaw, cr * d_pitch + cp * sr * d_yaw, -sr * d_pitch + cp * cr * d_yaw)
+    return v, w
 
-    def __init__(self, geometry, c: Configuration, xi_dot: np.ndarray, normal_slip,
-                 exact: bool):
-        self.exact = exact
-        self.radius = geometry.wheel_radius
-        rotation = rotation_matrix(c.roll, c.pitch)
-        self.v = rotation.T @ xi_dot[:3]
-        self.w = t_phi(c.roll, c.pitch) @ xi_dot[3:6]
-        self.e_dot = xi_dot[6:]
-        self.s_n = normal_slip
-        alpha, beta = c.alpha, c.beta
-        sa, ca = np.sin(alpha), np.cos(alpha)
-        ab = alpha + beta
-        self.sab, self.cab = np.sin(ab), np.cos(ab)
-        l1, l2 = geometry.l1, geometry.l2
-        self.rx = geometry.hips[:, 0] + l1 * ca + l2 * self.cab
-        self.ry = geometry.hips[:, 1]
-        self.rz = l1 * sa + l2 * self.sab
-        # dr/dalpha, dr/dbeta (x and z; the y components are zero).
-        self.dax, self.daz = -(l1 * sa + l2 * self.sab), l1 * ca + l2 * self.cab
-        self.dbx, self.dbz = -l2 * self.sab, l2 * self.cab
-        self.nx, self.ny, self.nz = c.normals[:, 0], c.normals[:, 1], c.normals[:, 2]
-        # n in the steering basis (e1 = y_p, e2 = a x y_p = (sab, 0, -cab), a).
-        self.n1 = self.ny
-        self.n2 = self.nx * self.sab - self.nz * self.cab
-        self.n3 = -(self.nx * self.cab + self.nz * self.sab)
-        self.low, self.high = geometry.steer_min, geometry.steer_max
 
-    def evaluate(self, gamma: np.ndarray, damping: float, threshold: float) -> dict:
-        """Leg rates and contact-point velocity V (without spin) for given gamma."""
-        cg, sg = np.cos(gamma), np.sin(gamma)
-        sab, cab = self.sab, self.cab
-        # heading h = y x a = sin g e1 - cos g e2; n . h; |y x n| = hypot(n . h, n . a).
-        nh = sg * self.n1 - cg * self.n2
-        dn = np.sqrt(nh * nh + self.n3 * self.n3)
-        hx, hy, hz = -cg * sab, sg, cg * cab
-        ax, az = -cab, -sab
-        if np.any(dn < 1e-9):
+def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
+               options: tuple) -> tuple:
+    """One leg: its 3x3 block of eq. 30 and its lateral row of eq. 26, in floats.
+
+    The four leg problems are independent once xi_dot is given, and at this size python
+    float arithmetic is far cheaper than numpy calls on (4,) arrays, which is what keeps
+    a full solve within tens of microseconds. Returns (alpha_dot, beta_dot, omega,
+    gamma, s_l, s_n error, J~ block entries, damped, evaluations, reachable).
+    """
+    (sab, cab, rx, ry, rz, dax, daz, dbx, dbz, nx, ny, nz, e_dot, s_n, current) = leg
+    vx, vy, vz = v
+    wx, wy, wz = w
+    damping2, threshold2, low, high, hold_speed, tolerance, max_evaluations = options
+    # n in the steering basis e1 = y_p, e2 = a x y_p = (sab, 0, -cab), a = -(cab, 0, sab).
+    n2 = nx * sab - nz * cab
+    n3 = -(nx * cab + nz * sab)
+    # Eq. 8 contact point of the paper's model: independent of gamma.
+    paper_point = (rx - radius * nx, ry - radius * ny, rz - radius * nz)
+
+    def evaluate(gamma):
+        cg, sg = math.cos(gamma), math.sin(gamma)
+        # Heading h = y x a = sin g e1 - cos g e2; |y x n| = hypot(n . h, n . a).
+        nh = sg * ny - cg * n2
+        dn = math.sqrt(nh * nh + n3 * n3)
+        if dn < 1e-9:
             raise FloatingPointError('wheel axis parallel to the contact normal')
-        # m (wheel-plane normal) and t = y x m, both from the (h, a) basis of the plane.
-        mx, my, mz = (nh * hx + self.n3 * ax) / dn, nh * hy / dn, (nh * hz + self.n3 * az) / dn
-        tx, ty, tz = (self.n3 * hx - nh * ax) / dn, self.n3 * hy / dn, \
-            (self.n3 * hz - nh * az) / dn
-        rad = self.radius
-        if self.exact:
-            px, py, pz = self.rx - rad * mx, self.ry - rad * my, self.rz - rad * mz
+        hx, hz = -cg * sab, cg * cab
+        if exact:
+            # Rim contact p = r - r m, m = ((n . h) h + (n . a) a) / |y x n|.
+            mx, mz = (nh * hx - n3 * cab) / dn, (nh * hz - n3 * sab) / dn
+            my = nh * sg / dn
+            px, py, pz = rx - radius * mx, ry - radius * my, rz - radius * mz
             # -y_p x (p - r) = r y_p x m: the contact point turns with link 2.
-            turn_x, turn_z = rad * mz, -rad * mx
+            tx, tz = radius * mz, -radius * mx
         else:
-            px, py, pz = self.rx - rad * self.nx, self.ry - rad * self.ny, \
-                self.rz - rad * self.nz
-            turn_x = turn_z = 0.0
-        wx, wy, wz = self.w
-        vpx = self.v[0] + wy * pz - wz * py
-        vpy = self.v[1] + wz * px - wx * pz
-        vpz = self.v[2] + wx * py - wy * px
-        cax, caz = self.dax + turn_x, self.daz + turn_z
-        cbx, cbz = self.dbx + turn_x, self.dbz + turn_z
-        nx, ny, nz = self.nx, self.ny, self.nz
+            px, py, pz = paper_point
+            tx = tz = 0.0
+        vpx = vx + wy * pz - wz * py
+        vpy = vy + wz * px - wx * pz
+        vpz = vz + wx * py - wy * px
+        cax, caz, cbx, cbz = dax + tx, daz + tz, dbx + tx, dbz + tz
+        # Rows n (contact) and e (half wheelbase) for (alpha_dot, beta_dot).
         k11, k12 = nx * cax + nz * caz, nx * cbx + nz * cbz
-        k21, k22 = self.dax, self.dbx
-        b1 = self.s_n - (nx * vpx + ny * vpy + nz * vpz)
-        b2 = self.e_dot
-        det = k11 * k22 - k12 * k21
-        frob = k11 * k11 + k12 * k12 + k21 * k21 + k22 * k22
-        sigma_min = np.sqrt(np.maximum(0.5 * (frob - np.sqrt(np.maximum(
-            frob * frob - 4.0 * det * det, 0.0))), 0.0))
-        # Variable damping: lambda^2 = d^2 (1 - (sigma/threshold)^2) below the threshold.
-        lam2 = np.where(sigma_min < threshold,
-                        damping * damping * (1.0 - (sigma_min / threshold) ** 2), 0.0)
-        if np.any(lam2 > 0.0):
-            # (K^T K + lam2 I) x = K^T b, closed form for 2x2.
-            g11 = k11 * k11 + k21 * k21 + lam2
-            g12 = k11 * k12 + k21 * k22
-            g22 = k12 * k12 + k22 * k22 + lam2
-            q1, q2 = k11 * b1 + k21 * b2, k12 * b1 + k22 * b2
+        b1 = s_n - (nx * vpx + ny * vpy + nz * vpz)
+        det = k11 * dbx - k12 * dax
+        frob = k11 * k11 + k12 * k12 + dax * dax + dbx * dbx
+        small2 = 2.0 * det * det / (frob + math.sqrt(max(frob * frob - 4.0 * det * det, 0.0)))
+        if small2 < threshold2:
+            # Damped least squares with lambda^2 = d^2 (1 - (sigma_min / threshold)^2).
+            lam2 = damping2 * (1.0 - small2 / threshold2)
+            g11, g22 = k11 * k11 + dax * dax + lam2, k12 * k12 + dbx * dbx + lam2
+            g12 = k11 * k12 + dax * dbx
+            q1, q2 = k11 * b1 + dax * e_dot, k12 * b1 + dbx * e_dot
             gdet = g11 * g22 - g12 * g12
-            ad, bd = (g22 * q1 - g12 * q2) / gdet, (g11 * q2 - g12 * q1) / gdet
+            ad, bd, damped = (g22 * q1 - g12 * q2) / gdet, (g11 * q2 - g12 * q1) / gdet, True
         else:
-            ad, bd = (b1 * k22 - k12 * b2) / det, (k11 * b2 - k21 * b1) / det
-        vx = vpx + cax * ad + cbx * bd
-        vy = vpy
-        vz = vpz + caz * ad + cbz * bd
-        omega = (tx * vx + ty * vy + tz * vz) / rad
-        return dict(ad=ad, bd=bd, omega=omega, vx=vx, vy=vy, vz=vz, tx=tx, ty=ty, tz=tz,
-                    k=(k11, k12, k21, k22), t_c=(tx * cax + tz * caz, tx * cbx + tz * cbz),
-                    sigma_min=sigma_min, damped=bool(np.any(lam2 > 0.0)))
+            ad, bd, damped = (b1 * dbx - k12 * e_dot) / det, (k11 * e_dot - dax * b1) / det, False
+        big_x, big_z = vpx + cax * ad + cbx * bd, vpz + caz * ad + cbz * bd
+        # Lateral row: y(g) . (V - s_n n) = cos g (e1 . V') + sin g (e2 . V').
+        e1v = vpy - s_n * ny
+        e2v = sab * (big_x - s_n * nx) - cab * (big_z - s_n * nz)
+        return (cg * e1v + sg * e2v, e1v, e2v, ad, bd, big_x, vpy, big_z, nh, dn, hx, hz, sg,
+                cax, caz, cbx, cbz, k11, k12, damped)
 
-    def steering(self, state: dict, current: np.ndarray, hold_speed: float):
-        """gamma from y(g) . (V - s_n n) = 0; hold where the in-plane speed is tiny."""
-        vx = state['vx'] - self.s_n * self.nx
-        vy = state['vy'] - self.s_n * self.ny
-        vz = state['vz'] - self.s_n * self.nz
-        along_e1 = vy
-        along_e2 = self.sab * vx - self.cab * vz
-        speed = np.hypot(along_e1, along_e2)
-        root = np.arctan2(-along_e1, along_e2)
-        candidates = root[:, None] + np.pi * np.arange(-2, 3)[None, :]
-        inside = (candidates >= self.low) & (candidates <= self.high)
-        distance = np.where(inside, np.abs(candidates - current[:, None]), np.inf)
-        best = np.argmin(distance, axis=1)
-        gamma = candidates[np.arange(4), best]
-        reachable = np.isfinite(distance[np.arange(4), best])
-        gamma = np.where(reachable, gamma, np.clip(root, self.low, self.high))
-        held = speed < hold_speed
-        return np.where(held, current, gamma), reachable | held
+    def branch(e1v, e2v):
+        """Root of the lateral row with V frozen, in the steering range, nearest current."""
+        root = math.atan2(-e1v, e2v)
+        best = None
+        for turn in (-2, -1, 0, 1, 2):
+            candidate = root + turn * math.pi
+            if low <= candidate <= high and (best is None or
+                                              abs(candidate - current) < abs(best - current)):
+                best = candidate
+        return (best, True) if best is not None else (min(max(root, low), high), False)
+
+    gamma, state = current, evaluate(current)
+    evaluations, reachable = 1, True
+    if math.hypot(state[1], state[2]) >= hold_speed and abs(state[0]) > tolerance:
+        previous, previous_state = gamma, state
+        gamma, reachable = branch(state[1], state[2])
+        state = evaluate(gamma)
+        evaluations = 2
+        while abs(state[0]) > tolerance and evaluations < max_evaluations:
+            step_secant = gamma - previous
+            slope = state[0] - previous_state[0]
+            if abs(step_secant) < 0.1 and slope != 0.0:
+                # Secant on the full lateral slip (u re-solved): superlinear.
+                candidate = gamma - state[0] * step_secant / slope
+                if not low <= candidate <= high:
+                    candidate, reachable = branch(state[1], state[2])
+            else:
+                candidate, reachable = branch(state[1], state[2])
+            previous, previous_state = gamma, state
+            gamma, state = candidate, evaluate(candidate)
+            evaluations += 1
+        if abs(state[0]) > tolerance:
+            # The fixed point does not contract (a leaning wheel at a low contact speed,
+            # where V turns with gamma): bracket the roots over the range instead.
+            gamma, state, reachable, spent = _bracketed_root(evaluate, low, high, current,
+                                                             tolerance)
+            evaluations += spent
+    (_, _, _, ad, bd, big_x, big_y, big_z, nh, dn, hx, hz, sg, cax, caz, cbx, cbz,
+     k11, k12, damped) = state
+    tx, ty, tz = (n3 * hx + nh * cab) / dn, n3 * sg / dn, (n3 * hz + nh * sab) / dn
+    omega = (tx * big_x + ty * big_y + tz * big_z) / radius
+    lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+    lateral = lx * big_x + ly * big_y + lz * big_z
+    normal = nx * big_x + ny * big_y + nz * big_z - s_n
+    high, low = _block_eigen_range(tx * cax + tz * caz, tx * cbx + tz * cbz, k11, k12,
+                                   dax, dbx, radius)
+    return ad, bd, omega, gamma, lateral, normal, high, low, damped, evaluations, reachable
+
+
+def _bracketed_root(evaluate, low: float, high: float, current: float, tolerance: float,
+                    samples: int = 36, refinements: int = 80) -> tuple:
+    """Roots of the lateral row over the steering range by sign changes on a grid, each
+    refined by the Illinois method; returns the root nearest the current gamma."""
+    grid = [low + (high - low) * k / samples for k in range(samples + 1)]
+    values = [evaluate(gamma) for gamma in grid]
+    spent = len(grid)
+    best = None
+    for k in range(samples):
+        (a, fa), (b, fb) = (grid[k], values[k][0]), (grid[k + 1], values[k + 1][0])
+        if fa * fb > 0.0:
+            continue
+        state_a, state_b = values[k], values[k + 1]
+        side = 0
+        gamma, state = (a, state_a) if abs(fa) <= abs(fb) else (b, state_b)
+        for _ in range(refinements):
+            if abs(state[0]) <= tolerance or fa == fb:
+                break
+            gamma = (a * fb - b * fa) / (fb - fa)
+            state = evaluate(gamma)
+            spent += 1
+            if state[0] * fb > 0.0:
+                b, fb = gamma, state[0]
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = gamma, state[0]
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        if best is None or abs(gamma - current) < abs(best[0] - current):
+            best = (gamma, state)
+    if best is None:
+        gamma, state = min(zip(grid, values, strict=True), key=lambda item: abs(item[1][0]))
+        return gamma, state, False, spent
+    return best[0], best[1], True, spent
+
+
+def _block_eigen_range(tca: float, tcb: float, k11: float, k12: float, dax: float,
+                       dbx: float, radius: float) -> tuple[float, float]:
+    """Largest and smallest eigenvalues of M^T M for the leg block of J~
+    M = [[t.c_a, t.c_b, -r], [n.c_a, n.c_b, 0], [e_a, e_b, 0]] (closed form), so that
+    cond(J~) = sqrt(max over legs / min over legs)."""
+    a11 = tca * tca + k11 * k11 + dax * dax
+    a22 = tcb * tcb + k12 * k12 + dbx * dbx
+    a33 = radius * radius
+    a12, a13, a23 = tca * tcb + k11 * k12 + dax * dbx, -radius * tca, -radius * tcb
+    mean = (a11 + a22 + a33) / 3.0
+    d11, d22, d33 = a11 - mean, a22 - mean, a33 - mean
+    spread = math.sqrt((d11 * d11 + d22 * d22 + d33 * d33 +
+                        2.0 * (a12 * a12 + a13 * a13 + a23 * a23)) / 6.0)
+    if spread == 0.0:
+        return mean, mean
+    det = (d11 * (d22 * d33 - a23 * a23) - a12 * (a12 * d33 - a23 * a13) +
+           a13 * (a12 * a23 - d22 * a13)) / (spread * spread * spread)
+    angle = math.acos(min(1.0, max(-1.0, 0.5 * det))) / 3.0
+    high = mean + 2.0 * spread * math.cos(angle)
+    low = mean + 2.0 * spread * math.cos(angle + 2.0 * math.pi / 3.0)
+    middle = 3.0 * mean - high - low
+    if middle > 0.0:
+        # det(M^T M) = (r det K)^2 gives the smallest eigenvalue without cancellation.
+        low = (radius * (k11 * dbx - k12 * dax)) ** 2 / (high * middle)
+    return high, low
+
+
+_U_COLUMNS = (0, 1, 3, 4, 5, 7, 8, 9, 11, 12, 13, 15)
 
 
 def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
                            damping: float = 0.01, singular_threshold: float = 0.02,
                            exact: bool = True, hold_speed: float = 1e-4,
-                           limit: bool = True, normal_slip=None, max_iterations: int = 30,
-                           tolerance: float = 1e-12) -> InverseVelocitySolution:
+                           limit: bool = True, normal_slip=None, max_iterations: int = 12,
+                           tolerance: float = 1e-11) -> InverseVelocitySolution:
     """u = -(J~^-1 L~) xi_dot (eq. 31) and gamma from l_i . v_s = 0 (eq. 32).
 
     xi_dot (10,) = (rho_dot in the yaw-aligned world frame, phi_dot, e_dot).
     normal_slip (4,) is the commanded s_n (eq. 37), zero by default. damping (m) is the
     largest damping of a leg block whose smallest singular value is below
     singular_threshold (m). hold_speed (m/s): below this in-plane contact speed the
-    current gamma is held (tan gamma is 0/0 there). With limit, the whole xi_dot (and
-    s_n) is scaled so that every |u| stays within the rate limits of the geometry.
-    Never raises on data: a failure returns u = 0, the current gamma and a reason.
+    current gamma is held (tan gamma is 0/0 there). The gamma fixed point stops when the
+    lateral slip is below tolerance (m/s); a leg still slipping after max_iterations
+    evaluations falls back to bracketing the roots over the steering range.
+    With limit, the whole xi_dot (and s_n) is scaled so that every |u| stays within the
+    rate limits of the geometry. Raises ValueError only for wrong shapes; bad numbers or
+    a degenerate wheel return u = 0, the current gamma, success False and a reason.
     """
     xi_dot = np.asarray(xi_dot, dtype=float)
     if xi_dot.shape != (10,):
         raise ValueError(f'xi_dot must have shape (10,), got {xi_dot.shape}')
     if normal_slip is None:
-        normal_slip = np.zeros(4)
-    normal_slip = np.asarray(normal_slip, dtype=float)
-    if normal_slip.shape != (4,):
-        raise ValueError(f'normal_slip must have shape (4,), got {normal_slip.shape}')
-    if not (np.all(np.isfinite(xi_dot)) and np.all(np.isfinite(normal_slip))):
+        slips = [0.0] * 4
+    else:
+        normal_slip = np.asarray(normal_slip, dtype=float)
+        if normal_slip.shape != (4,):
+            raise ValueError(f'normal_slip must have shape (4,), got {normal_slip.shape}')
+        slips = normal_slip.tolist()
+    xi = xi_dot.tolist()
+    # One sum is finite exactly when every term is (NaN and inf propagate).
+    if not math.isfinite(sum(xi) + sum(slips)):
         return _failure(configuration, 'non-finite xi_dot or normal_slip')
-    current = np.asarray(configuration.gamma, dtype=float)
-    legs = _Legs(geometry, configuration, xi_dot, normal_slip, exact)
-    gamma = current.copy()
-    reachable = np.ones(4, dtype=bool)
-    moved = math.inf
-    iterations = 0
+    c = configuration
+    v, w = _platform_twist(c.roll, c.pitch, xi)
+    l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
+    options = (damping * damping, singular_threshold * singular_threshold,
+               geometry.steer_min, geometry.steer_max, hold_speed, tolerance, max_iterations)
+    hips = geometry.hips.tolist()
+    normals = c.normals.tolist()
+    legs = []
     try:
-        while iterations < max_iterations and moved > tolerance:
-            iterations += 1
-            state = legs.evaluate(gamma, damping, singular_threshold)
-            new_gamma, reachable = legs.steering(state, current, hold_speed)
-            moved = float(np.max(np.abs(new_gamma - gamma)))
-            if moved > tolerance:
-                gamma = new_gamma
-        if moved > tolerance:
-            # Not converged: return u consistent with the gamma that is returned.
-            state = legs.evaluate(gamma, damping, singular_threshold)
-    except FloatingPointError as error:
-        return _failure(configuration, str(error))
-    u = np.column_stack((state['ad'], state['bd'], state['omega'])).reshape(12)
-    if not np.all(np.isfinite(u)):
-        return _failure(configuration, 'non-finite joint rates')
+        for i, (alpha, beta, current) in enumerate(zip(c.alpha.tolist(), c.beta.tolist(),
+                                                       c.gamma.tolist(), strict=True)):
+            sa, ca = math.sin(alpha), math.cos(alpha)
+            sab, cab = math.sin(alpha + beta), math.cos(alpha + beta)
+            nx, ny, nz = normals[i]
+            leg = (sab, cab, hips[i][0] + l1 * ca + l2 * cab, hips[i][1], l1 * sa + l2 * sab,
+                   -(l1 * sa + l2 * sab), l1 * ca + l2 * cab, -l2 * sab, l2 * cab,
+                   nx, ny, nz, xi[6 + i], slips[i], current)
+            legs.append(_solve_leg(leg, v, w, radius, exact, options))
+    except (FloatingPointError, ZeroDivisionError) as error:
+        return _failure(c, str(error))
+    u = []
+    peak = residual = largest = 0.0
+    smallest = math.inf
+    leg_rate, wheel_rate = geometry.leg_rate, geometry.wheel_rate
+    for ad, bd, omega, _, lateral, normal, high, low, _, _, _ in legs:
+        u += (ad, bd, omega)
+        peak = max(peak, abs(ad) / leg_rate, abs(bd) / leg_rate, abs(omega) / wheel_rate)
+        residual = max(residual, abs(lateral), abs(normal))
+        largest, smallest = max(largest, high), min(smallest, low)
+    if not math.isfinite(peak + residual):
+        return _failure(c, 'non-finite joint rates')
     scale = 1.0
-    if limit:
-        peak = float(np.max(np.abs(u) / geometry.joint_rate_limits))
-        if peak > 1.0:
-            scale = 1.0 / peak
-            u = u * scale
-    residual = _residual(legs, state, gamma, scale)
-    condition = _condition_number(legs, state)
+    if limit and peak > 1.0:
+        scale = 1.0 / peak
+        u = [rate * scale for rate in u]
+        residual *= scale
     reasons = []
     if scale < 1.0:
         reasons.append(f'scaled by {scale:.3f} to the rate limits')
-    if state['damped']:
+    if any(leg[8] for leg in legs):
         reasons.append('damped near a singular leg')
-    if not np.all(reachable):
+    if not all(leg[10] for leg in legs):
         reasons.append('steering angle outside the steering range')
-    if moved > tolerance:
-        reasons.append(f'gamma fixed point not converged ({moved:.1e} rad)')
-    return InverseVelocitySolution(u=u, gamma=gamma, joint_rates=joint_rates_from_u(u),
-                                   residual=residual, condition_number=condition,
-                                   success=True, reason='; '.join(reasons) or 'ok',
-                                   scale=scale, iterations=iterations)
-
-
-def _residual(legs: _Legs, state: dict, gamma: np.ndarray, scale: float) -> float:
-    """max |v_s - (0, 0, s_n)| with the returned u and gamma (exact lateral row)."""
-    vx, vy, vz = state['vx'] * scale, state['vy'] * scale, state['vz'] * scale
-    tx, ty, tz = state['tx'], state['ty'], state['tz']
-    nx, ny, nz = legs.nx, legs.ny, legs.nz
-    lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-    s_t = tx * vx + ty * vy + tz * vz - legs.radius * state['omega'] * scale
-    s_l = lx * vx + ly * vy + lz * vz
-    s_n = nx * vx + ny * vy + nz * vz - legs.s_n * scale
-    return float(np.max(np.abs(np.concatenate((s_t, s_l, s_n)))))
-
-
-def _condition_number(legs: _Legs, state: dict) -> float:
-    """cond(J~) from the singular values of the four 3x3 leg blocks."""
-    k11, k12, k21, k22 = state['k']
-    tc_a, tc_b = state['t_c']
-    blocks = np.zeros((4, 3, 3))
-    blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 0, 2] = tc_a, tc_b, -legs.radius
-    blocks[:, 1, 0], blocks[:, 1, 1] = k11, k12
-    blocks[:, 2, 0], blocks[:, 2, 1] = k21, k22
-    singular = np.linalg.svd(blocks, compute_uv=False)
-    smallest = float(singular.min())
-    return float(singular.max()) / smallest if smallest > 0.0 else math.inf
+    if residual > 1e3 * tolerance:
+        reasons.append(f'lateral slip {residual:.1e} m/s left: no exact steering angle')
+    rates = [0.0] * 16
+    for column, rate in zip(_U_COLUMNS, u, strict=True):
+        rates[column] = rate
+    return InverseVelocitySolution(
+        u=np.array(u), gamma=np.array([leg[3] for leg in legs]), joint_rates=np.array(rates),
+        residual=residual,
+        condition_number=math.sqrt(largest / smallest) if smallest > 0.0 else math.inf,
+        success=True, reason='; '.join(reasons) or 'ok', scale=scale,
+        iterations=max(leg[9] for leg in legs))
