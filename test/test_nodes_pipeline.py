@@ -52,6 +52,13 @@ def nominal_mode(rig):
     rig.set_parameters('posture_controller', [Parameter('mode', value='nominal')])
 
 
+def received(rig, topic, stamp):
+    """The message of ``topic`` stamped ``stamp``, waiting for it (bounded)."""
+    history = rig.probe.history.setdefault(topic, {})
+    assert spin_until(rig.executor, lambda: stamp in history, 5.0), f'no {topic} at {stamp}'
+    return history[stamp]
+
+
 def run(rig, steps, feed_back_steering=False, **sensors):
     """``steps`` lock-step cycles; the (stamp, u, gamma, gamma_measured) of each."""
     probe = rig.probe
@@ -100,7 +107,7 @@ def test_roll_command_steers_and_does_not_slip_once_fed_back(rig, nominal_mode):
     rig.spin_for(0.2)
     steps = run(rig, 6, feed_back_steering=True)
     stamp, u, gamma, measured = steps[-1]
-    rate = np.asarray(rig.probe.history['posture_rate'][stamp].velocity)
+    rate = np.asarray(received(rig, 'posture_rate', stamp).velocity)
     assert rate[0] == pytest.approx(0.1, rel=1e-6)   # K = 2 1/s times 0.05 rad
     assert np.max(np.abs(gamma)) > 1.0
     assert np.max(np.abs(u.reshape(4, 3)[:, :2])) > 1e-3
@@ -119,9 +126,9 @@ def test_estimated_posture_is_the_direct_kinematics(rig, nominal_mode):
     gamma = np.array([0.1, -0.2, 0.0, 0.3])
     (stamp, *_), = run(rig, 1, alpha=alpha, beta=beta, gamma=gamma, roll=0.04, pitch=-0.03)
     expected = direct_kinematics(GEOMETRY, 0.04, -0.03, alpha, beta, gamma)
-    posture = rig.probe.history['posture'][stamp]
+    posture = received(rig, 'posture', stamp)
     np.testing.assert_allclose(posture.position, expected.posture, atol=1e-12)
-    plane = rig.probe.history['contact_plane'][stamp].pose.position
+    plane = received(rig, 'contact_plane', stamp).pose.position
     np.testing.assert_allclose([plane.x, plane.y, plane.z], expected.plane_centroid, atol=1e-12)
 
 
@@ -148,17 +155,18 @@ def test_slope_mode_asks_for_pi_s_on_a_tilted_plane(rig, nominal_mode):
                                  GEOMETRY.beta_nominal)
     eta, theta = slope_angles(estimate.plane_normal, 0.04, -0.12)
     assert eta > 0.1
-    desired = np.asarray(rig.probe.history['posture_rate'][stamp].position)
+    desired = np.asarray(received(rig, 'posture_rate', stamp).position)
     np.testing.assert_allclose(desired, slope_posture(GEOMETRY, eta, theta), atol=1e-9)
-    rate = np.asarray(rig.probe.history['posture_rate'][stamp].velocity)
+    rate = np.asarray(received(rig, 'posture_rate', stamp).velocity)
     assert rate[0] < 0.0   # roll back to zero, as pi_s has no roll
 
 
 def test_off_mode_holds_the_legs(rig, nominal_mode):
+    """Off: no posture rate; with the loads at their reference (s_n = 0), no leg motion."""
     assert rig.set_parameters('posture_controller', [Parameter('mode', value='off')])[
         0].successful
     *_, (stamp, u, _, _) = run(rig, 2, roll=0.05, pitch=0.05)
-    assert np.all(np.asarray(rig.probe.history['posture_rate'][stamp].velocity) == 0.0)
+    assert np.all(np.asarray(received(rig, 'posture_rate', stamp).velocity) == 0.0)
     np.testing.assert_allclose(u, 0.0, atol=1e-12)
 
 

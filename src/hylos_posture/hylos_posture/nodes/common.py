@@ -402,13 +402,10 @@ class Diagnostics:
 
 
 def make_executor(context=None):
-    """The fastest executor this rclpy offers: the events executor (C++ dispatch) cuts the
-    per-message overhead about fourfold against SingleThreadedExecutor."""
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:
-        return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
+    """SingleThreadedExecutor: rclpy's experimental EventsExecutor dispatches messages about
+    four times faster, but in this rclpy it neither serves the parameter services (run-time
+    mode and gain changes) nor lets SIGINT through, so it is not used."""
+    return SingleThreadedExecutor(context=context)
 
 
 def _raise_interrupt(signum, frame):

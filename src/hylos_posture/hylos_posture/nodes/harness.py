@@ -18,6 +18,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.posture import direct_kinematics
 from hylos_posture.model.rotations import quaternion_from_rpy, rotation_matrix
 from hylos_posture.model.statics import GRAVITY, contact_forces
 from hylos_posture.nodes.common import QOS, set_stamp, stamp_ns
@@ -129,9 +130,11 @@ class RobotProbe:
         self.joint_pub.publish(js)
 
     def static_forces(self, roll, pitch, alpha, beta, gamma) -> np.ndarray:
-        """Contact forces (4,3) in base_link balancing the weight on level ground."""
+        """Contact forces (4,3) in base_link balancing the weight, the ground being the
+        average contact plane of this configuration (as the estimator sees it)."""
+        normals = direct_kinematics(self.geometry, roll, pitch, alpha, beta, gamma).normals
         configuration = Configuration(roll=roll, pitch=pitch, alpha=alpha, beta=beta,
-                                      gamma=gamma)
+                                      gamma=gamma, normals=normals)
         return np.asarray(contact_forces(self.geometry, configuration).forces_base, float)
 
     def cmd_vel(self, stamp: int, vx=0.0, vy=0.0, yaw_rate=0.0) -> None:
