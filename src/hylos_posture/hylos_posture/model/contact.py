@@ -6,28 +6,35 @@ upright on the ground (n_i perpendicular to y_i) this is the paper's eq. 8,
 p_i = r_i - r n_i, which is kept only to compare (``exact=False``).
 """
 
+import math
+
 import numpy as np
 
 NORMAL_TOLERANCE = 1e-6
 PARALLEL_TOLERANCE = 1e-9
 
 
-def validate_normals(normals) -> np.ndarray:
+def validate_normals(normals, normalise: bool = False) -> np.ndarray:
     """Contact normals as a (4,3) float array; one (3,) normal is used for all legs.
 
     Raises ValueError for a wrong shape, NaN or infinity, or a norm off 1 by more than
-    1e-6.
+    1e-6. With normalise, the returned rows are scaled to unit norm exactly.
     """
-    array = np.asarray(normals, dtype=float)
+    array = np.array(normals, dtype=float)
     if array.shape == (3,):
         array = np.tile(array, (4, 1))
     if array.shape != (4, 3):
         raise ValueError(f'normals must have shape (4, 3) or (3,), got {array.shape}')
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f'normals must be finite, got {array.tolist()}')
-    norms = np.sqrt(np.einsum('ij,ij->i', array, array))
-    if np.any(np.abs(norms - 1.0) > NORMAL_TOLERANCE):
-        raise ValueError(f'normals must be unit vectors, got norms {norms.tolist()}')
+    # Python floats: this runs in every control cycle and numpy calls on 12 numbers
+    # cost more than the arithmetic.
+    rows = array.tolist()
+    norms = [math.sqrt(x * x + y * y + z * z) for x, y, z in rows]
+    if not math.isfinite(sum(norms)):
+        raise ValueError(f'normals must be finite, got {rows}')
+    if any(abs(norm - 1.0) > NORMAL_TOLERANCE for norm in norms):
+        raise ValueError(f'normals must be unit vectors, got norms {norms}')
+    if normalise:
+        array /= np.array(norms)[:, None]
     return array
 
 

@@ -147,11 +147,11 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
         hx, hz = -cg * sab, cg * cab
         if exact:
             # Rim contact p = r - r m, m = ((n . h) h + (n . a) a) / |y x n|.
-            mx, mz = (nh * hx - n3 * cab) / dn, (nh * hz - n3 * sab) / dn
-            my = nh * sg / dn
-            px, py, pz = rx - radius * mx, ry - radius * my, rz - radius * mz
+            scale = radius / dn
+            rmx, rmz = (nh * hx - n3 * cab) * scale, (nh * hz - n3 * sab) * scale
+            px, py, pz = rx - rmx, ry - nh * sg * scale, rz - rmz
             # -y_p x (p - r) = r y_p x m: the contact point turns with link 2.
-            tx, tz = radius * mz, -radius * mx
+            tx, tz = rmz, -rmx
         else:
             px, py, pz = paper_point
             tx = tz = 0.0
@@ -163,8 +163,12 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
         k11, k12 = nx * cax + nz * caz, nx * cbx + nz * cbz
         b1 = s_n - (nx * vpx + ny * vpy + nz * vpz)
         det = k11 * dbx - k12 * dax
+        det2 = det * det
         frob = k11 * k11 + k12 * k12 + dax * dax + dbx * dbx
-        small2 = 2.0 * det * det / (frob + math.sqrt(max(frob * frob - 4.0 * det * det, 0.0)))
+        # sigma_min^2 = 2 det^2 / (frob + sqrt(frob^2 - 4 det^2)) >= det^2 / frob: the
+        # square root is needed only near the threshold.
+        small2 = threshold2 if det2 >= threshold2 * frob else \
+            2.0 * det2 / (frob + math.sqrt(max(frob * frob - 4.0 * det2, 0.0)))
         if small2 < threshold2:
             # Damped least squares with lambda^2 = d^2 (1 - (sigma_min / threshold)^2).
             lam2 = damping2 * (1.0 - small2 / threshold2)

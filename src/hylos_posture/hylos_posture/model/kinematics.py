@@ -19,7 +19,8 @@ def _leg_vector(value, name: str) -> np.ndarray:
     array = np.array(value, dtype=float)
     if array.shape != (4,):
         raise ValueError(f'{name} must have shape (4,), got {array.shape}')
-    if not np.all(np.isfinite(array)):
+    # A sum is finite exactly when every term is; cheaper than np.isfinite on 4 numbers.
+    if not math.isfinite(sum(array.tolist())):
         raise ValueError(f'{name} must be finite, got {array.tolist()}')
     array.setflags(write=False)
     return array
@@ -54,9 +55,8 @@ class Configuration:
             # Level ground below a platform at this attitude: the gravity vertical.
             normals = np.tile(rotation_matrix(self.roll, self.pitch).T[:, 2], (4, 1))
         else:
-            normals = validate_normals(self.normals)
-        # Re-normalise so that a normal within the tolerance is exactly unit.
-        normals = normals / np.linalg.norm(normals, axis=1)[:, None]
+            # Re-normalised so that a normal within the tolerance is exactly unit.
+            normals = validate_normals(self.normals, normalise=True)
         normals.setflags(write=False)
         object.__setattr__(self, 'normals', normals)
 
