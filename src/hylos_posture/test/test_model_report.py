@@ -1,8 +1,9 @@
 """model_report prints the three tables of issue 2 item 5 and handles its options."""
 
 import pytest
-from hylos_posture import model_report
 from hylos_posture.model.geometry import default_config_path
+
+from hylos_posture import model_report
 
 
 def test_report_prints_the_tables(capsys):
