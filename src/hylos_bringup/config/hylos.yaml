@@ -84,6 +84,7 @@ sim_bridge:
   ros__parameters:
     physics_rate: 400.0               # Hz; a whole multiple of control_rate
     control_rate: 100.0               # Hz, sensors and commands
+    physics_cfm: 0.0001               # ground compliance (docs/sim.md); 0 = rigid
     step_timeout: 1.0                 # wall s, lockstep wait for the command of a step
     startup_timeout: 60.0             # wall s, lockstep hold of t_0 for a first command
     command_timeout: 0.5              # sim s, realtime: older commands stop legs and wheels

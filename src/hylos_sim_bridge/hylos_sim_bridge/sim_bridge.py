@@ -40,7 +40,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS, TERRAINS, make_terrain
 from hylos_sim_bridge.urdf import robot_urdf
-from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
+from hylos_sim_bridge.world import DEFAULT_CFM, Friction, HylosWorld, SensorNoise
 
 MODES = ('lockstep', 'realtime')
 TIMER_PERIOD = 0.02          # wall seconds between time-out checks
@@ -127,7 +127,7 @@ class SimBridge(Node):
         self.mode = p['mode']
         self.geometry = p['geometry']
         self.world = HylosWorld(self.geometry, p['terrain'], p['physics_rate'], p['friction'],
-                                p['noise'], p['seed'], gui=p['gui'])
+                                p['noise'], p['seed'], gui=p['gui'], cfm=p['physics_cfm'])
         self.world.spawn(p['start_x'], p['start_y'], p['start_yaw'])
         self.substeps = int(round(p['physics_rate'] / p['control_rate']))
         self.period_ns = int(round(NANO / p['control_rate']))
@@ -205,6 +205,9 @@ class SimBridge(Node):
         d('physics_rate', 400.0, 'physics steps per simulated second, Hz', ranges=(100, 5000))
         d('control_rate', 100.0, 'sensor and command rate, Hz; divides physics_rate',
           ranges=(1, 1000))
+        d('physics_cfm', DEFAULT_CFM, 'constraint force mixing of the world: ground '
+          'compliance (1e-4: about 0.23 mm of wheel sinkage at rest; 0: rigid)',
+          ranges=(0, 0.01))
         d('start_time', 0.0, 'simulated time of the first step t_0, s', ranges=(0, 1e6))
         d('step_timeout', 1.0, 'lockstep: wall seconds to wait for the command of a step',
           read_only=False, ranges=(0.01, 60))
@@ -285,6 +288,7 @@ class SimBridge(Node):
                                       if not _unset(value[f'terrain.{key}'])})
         return dict(
             mode=value['mode'], physics_rate=physics, control_rate=control,
+            physics_cfm=value['physics_cfm'],
             start_time=value['start_time'], terrain=terrain,
             geometry=Geometry.from_parameters({key: value[key] for key in GEOMETRY_KEYS}),
             friction=Friction(value['friction.lateral'], value['friction.rolling'],

@@ -32,6 +32,10 @@ STEER_GAIN = 50.0
 LIMIT_APPROACH = 0.5
 SETTLE_TIME = 0.25
 SPAWN_CLEARANCE = 0.001
+# Constraint force mixing of the whole world. 1e-4 gives each wheel about 0.23 mm of
+# sinkage under its 29 N share (about 1.3e5 N/m, a hard tyre); held leg joints then creep
+# by about 0.06 cfm rad/s per N m of load torque (0.4 mrad/s at 6 N m).
+DEFAULT_CFM = 1e-4
 
 
 @dataclass(frozen=True)
@@ -139,9 +143,12 @@ class HylosWorld:
     def __init__(self, geometry: Geometry | None = None, terrain: Terrain | None = None,
                  physics_rate: float = 400.0, friction: Friction = Friction(),
                  noise: SensorNoise = SensorNoise(), seed: int = 0,
-                 client: BulletClient | None = None, gui: bool = False):
+                 client: BulletClient | None = None, gui: bool = False,
+                 cfm: float = DEFAULT_CFM):
         if not (math.isfinite(physics_rate) and 100.0 <= physics_rate <= 5000.0):
             raise ValueError(f'physics_rate must be in [100, 5000] Hz, got {physics_rate!r}')
+        if not (math.isfinite(cfm) and 0.0 <= cfm <= 0.01):
+            raise ValueError(f'cfm must be in [0, 0.01], got {cfm!r}')
         self.geometry = geometry or load_default_geometry()
         self.terrain = terrain or flat()
         self.physics_rate = float(physics_rate)
@@ -156,10 +163,13 @@ class HylosWorld:
         # The MLCP (Dantzig) solver resolves the statically indeterminate four-wheel
         # support symmetrically (equal loads on a symmetric stance), where projected
         # Gauss-Seidel leaves an order-dependent split of 10 % or more; it is also faster
-        # here. Bullet falls back to Gauss-Seidel when it fails.
+        # here. Bullet falls back to Gauss-Seidel when it fails. The MLCP ignores
+        # per-contact stiffness; the global CFM is what makes the ground compliant (see
+        # docs/sim.md): without it a 20 um leg-length error puts the whole load on one
+        # diagonal pair of wheels, and no contact-force feedback (eq. 37) can work.
         c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
                                     constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
-                                    globalCFM=1e-6)
+                                    globalCFM=cfm)
         self.terrain_id = self._load_terrain(self.terrain)
         self.robot = self._load_robot()
         self.steps = 0

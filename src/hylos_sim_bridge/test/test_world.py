@@ -116,10 +116,20 @@ def test_joint_rate_torque_and_angle_limits_hold():
         world.set_command(np.full(4, 5.0), np.array([-5.0, 5.0, -5.0, 5.0]),
                           np.full(4, 3.0), np.full(4, 100.0))
         peak = np.zeros(16)
+        free_peak = np.zeros(16)
+        low = np.tile([0, 0, 0, 0], 4).astype(float)
+        low[0::4], low[1::4] = GEOMETRY.alpha_min, GEOMETRY.beta_min
+        high = low.copy()
+        high[0::4], high[1::4] = GEOMETRY.alpha_max, GEOMETRY.beta_max
+        legs = np.sort(np.concatenate((np.arange(0, 16, 4), np.arange(1, 16, 4))))
         for _ in range(int(2.0 * world.physics_rate)):
             world.step()
             reading = world.read()
-            peak = np.maximum(peak, np.abs(reading.joint_velocity))
+            speed = np.abs(reading.joint_velocity)
+            peak = np.maximum(peak, speed)
+            q = reading.joint_position[legs]
+            if np.all(np.minimum(q - low[legs], high[legs] - q) > 0.05):
+                free_peak = np.maximum(free_peak, speed)
             assert np.all(np.abs(reading.joint_effort) <= np.tile(
                 [GEOMETRY.leg_effort, GEOMETRY.leg_effort, GEOMETRY.steer_effort,
                  GEOMETRY.wheel_effort], 4) + 1e-6)
@@ -130,8 +140,11 @@ def test_joint_rate_torque_and_angle_limits_hold():
         assert np.all(q[1::4] >= GEOMETRY.beta_min - tolerance)
         assert np.all(q[1::4] <= GEOMETRY.beta_max + tolerance)
         assert q[2::4] == pytest.approx(np.full(4, GEOMETRY.steer_max), abs=0.01)
-        assert np.all(peak[0::4] <= GEOMETRY.leg_rate * 1.01)
-        assert np.all(peak[1::4] <= GEOMETRY.leg_rate * 1.01)
+        # Moving freely, the leg joints run at their rate limit, no faster; when one stops
+        # on an angle limit the jerk passes to the other through the (compliant) servo
+        # for a step or two, by about 2 %.
+        assert free_peak[legs] == pytest.approx(np.full(8, GEOMETRY.leg_rate), rel=0.01)
+        assert np.all(peak[legs] <= GEOMETRY.leg_rate * 1.03)
         assert np.all(peak[2::4] <= GEOMETRY.steer_rate * 1.01)
         assert np.all(peak[3::4] <= GEOMETRY.wheel_rate * 1.01)
         assert peak[3::4] == pytest.approx(np.full(4, GEOMETRY.wheel_rate), rel=0.01)
