@@ -22,7 +22,9 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -178,6 +180,21 @@ class JointStateWriter:
         """The message with ``stamp`` (a builtin_interfaces/Time, reused as is)."""
         self.msg.header.stamp = stamp
         return self.msg
+
+
+class SuiteNode(Node):
+    """A Node whose publishers and subscriptions go without rclpy's default QoS event
+    handlers (incompatible QoS / type warnings): each is a waitable that the executor
+    re-adds to its wait set on every wake-up, which costs more than our callbacks."""
+
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks',
+                          SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
 
 
 # ---------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.posture import direct_kinematics
 from hylos_posture.model.rotations import quaternion_from_rpy, rotation_matrix
 from hylos_posture.model.statics import GRAVITY, contact_forces
-from hylos_posture.nodes.common import QOS, set_stamp, stamp_ns
+from hylos_posture.nodes.common import QOS, SuiteNode, set_stamp, stamp_ns
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout: float) -> bool:
@@ -38,7 +38,7 @@ def spin_until(executor, predicate: Callable[[], bool], timeout: float) -> bool:
 class RobotProbe:
     """Publishes synthetic sensors and records the suite's outputs."""
 
-    def __init__(self, node, geometry: Geometry):
+    def __init__(self, node, geometry: Geometry, record: bool = True):
         self.node = node
         self.geometry = geometry
         self.joint_pub = node.create_publisher(JointState, 'joint_states', QOS)
@@ -52,18 +52,22 @@ class RobotProbe:
         self.rate_pub = node.create_publisher(JointState, 'posture_rate', QOS)
         self.plane_pub = node.create_publisher(PoseStamped, 'contact_plane', QOS)
         self.odom_pub = node.create_publisher(Odometry, 'odom', QOS)
+        self.stability_pub = node.create_publisher(JointState, 'stability_margin', QOS)
         self.commands = {}
         self.latest = {}
         self.history = {}
         self.diagnostics = []
         self.on_command = None
         node.create_subscription(JointState, 'joint_commands', self._on_command, QOS)
-        for topic, kind in (('posture', JointState), ('posture_rate', JointState),
-                            ('contact_plane', PoseStamped), ('odom', Odometry),
-                            ('stability_margin', JointState), ('cmd_vel', TwistStamped),
-                            ('tracking_error', JointState)):
+        recorded = (('posture', JointState), ('posture_rate', JointState),
+                    ('contact_plane', PoseStamped), ('odom', Odometry),
+                    ('stability_margin', JointState), ('cmd_vel', TwistStamped),
+                    ('tracking_error', JointState))
+        for topic, kind in recorded if record else ():
             node.create_subscription(kind, topic, lambda msg, t=topic: self._store(t, msg), QOS)
-        node.create_subscription(DiagnosticArray, 'diagnostics', self.diagnostics.append, QOS)
+        if record:
+            node.create_subscription(DiagnosticArray, 'diagnostics', self.diagnostics.append,
+                                     QOS)
         self._joint_msg = JointState()
         self._joint_msg.name = list(JOINT_NAMES)
         self._imu_msg = Imu()
@@ -137,6 +141,14 @@ class RobotProbe:
                                       gamma=gamma, normals=normals)
         return np.asarray(contact_forces(self.geometry, configuration).forces_base, float)
 
+    def stability(self, stamp: int, normal_forces) -> None:
+        """What the estimator tells the solver about the loads: ``stability_margin``."""
+        msg = JointState()
+        set_stamp(msg.header.stamp, stamp)
+        msg.name = [f'normal_force_{leg}' for leg in LEGS]
+        msg.position = [float(v) for v in normal_forces]
+        self.stability_pub.publish(msg)
+
     def cmd_vel(self, stamp: int, vx=0.0, vy=0.0, yaw_rate=0.0) -> None:
         msg = TwistStamped()
         set_stamp(msg.header.stamp, stamp)
@@ -187,7 +199,7 @@ class ProbeRig:
     """
 
     def __init__(self, executables, log_dir, extra_args=(), params_file=None,
-                 executor_factory=None):
+                 executor_factory=None, record: bool = True):
         from pathlib import Path
 
         from hylos_posture.model.geometry import default_config_path, load_default_geometry
@@ -197,6 +209,7 @@ class ProbeRig:
         self.params_file = str(params_file or default_config_path())
         self.geometry = load_default_geometry()
         self.executor_factory = executor_factory
+        self.record = record
         self.processes = []
         self._lease = None
         self.context = None
@@ -217,8 +230,8 @@ class ProbeRig:
                                                    self.log_dir / f'{name}.log').start())
             self.context = Context()
             rclpy.init(context=self.context, domain_id=self.domain_id)
-            self.node = rclpy.create_node('robot_probe', context=self.context)
-            self.probe = RobotProbe(self.node, self.geometry)
+            self.node = SuiteNode('robot_probe', context=self.context)
+            self.probe = RobotProbe(self.node, self.geometry, self.record)
             factory = self.executor_factory or SingleThreadedExecutor
             self.executor = factory(context=self.context)
             self.executor.add_node(self.node)

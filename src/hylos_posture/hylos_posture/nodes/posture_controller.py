@@ -9,7 +9,6 @@ latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from hylos_posture.model.control import posture_rate
@@ -29,6 +28,7 @@ from hylos_posture.nodes.common import (
     JointStateWriter,
     ParameterTable,
     StampedBuffer,
+    SuiteNode,
     all_finite,
     declare_geometry,
     finite_number,
@@ -42,6 +42,8 @@ from hylos_posture.nodes.common import (
 MODES = ('nominal', 'slope', 'commanded', 'off')
 DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s
 DEFAULT_RATE_LIMITS = [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
+# The leg workspace hardly changes for a ground tilt below this (rad, normal components).
+GROUND_TOLERANCE = 1e-3
 
 
 class PostureControllerCore:
@@ -62,6 +64,7 @@ class PostureControllerCore:
         self.half_wheelbase = float(np.mean(np.abs(nominal[3:])))
         self.slope_threshold = 0.005
         self._slope_cache = None
+        self._reachable_cache = None
 
     @property
     def nominal(self) -> np.ndarray:
@@ -96,9 +99,19 @@ class PostureControllerCore:
             target = setpoint
         else:
             return np.array(posture, dtype=float)
-        ground = rotation_matrix(posture[0], posture[1]) @ plane_normal
-        return np.asarray(reachable_posture(self.geometry, np.asarray(target, float),
-                                            ground), float)
+        return self.reachable(np.asarray(target, dtype=float),
+                              rotation_matrix(posture[0], posture[1]) @ plane_normal)
+
+    def reachable(self, target: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        """model.reachable_posture on the ground of world normal ``ground``, reused while
+        the target is the same and the ground normal moved less than GROUND_TOLERANCE."""
+        cache = self._reachable_cache
+        if (cache is None or not np.array_equal(cache[0], target)
+                or np.max(np.abs(cache[1] - ground)) > GROUND_TOLERANCE):
+            cache = (target.copy(), ground.copy(),
+                     np.asarray(reachable_posture(self.geometry, target, ground), float))
+            self._reachable_cache = cache
+        return cache[2]
 
     def command(self, posture: np.ndarray, plane_normal: np.ndarray,
                 setpoint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -110,7 +123,7 @@ class PostureControllerCore:
         return target, rate
 
 
-class PostureController(Node):
+class PostureController(SuiteNode):
     """ROS adapter of :class:`PostureControllerCore`."""
 
     def __init__(self, **kwargs):

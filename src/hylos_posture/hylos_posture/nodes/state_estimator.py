@@ -2,9 +2,9 @@
 kinematic odometry and stability margin (sec. 4.3-4.4, DESIGN.md sections 3-5).
 
 On each ``joint_states`` stamped t_k, paired with the ``imu`` and the four
-``contact_forces/*`` of the same stamp, it publishes, all stamped t_k:
-``contact_plane``, ``posture`` (pi and a filtered pi_dot), ``odom`` and
-``stability_margin`` (named values, see STABILITY_NAMES).
+``contact_forces/*`` of the same stamp, it publishes, all stamped t_k and in this order:
+``contact_plane``, ``posture`` (pi and a filtered pi_dot), ``stability_margin`` (named
+values, see STABILITY_NAMES: the solver takes its normal forces from there) and ``odom``.
 """
 
 from dataclasses import dataclass
@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
@@ -35,6 +34,7 @@ from hylos_posture.nodes.common import (
     JointStateWriter,
     ParameterTable,
     StampedBuffer,
+    SuiteNode,
     all_finite,
     declare_geometry,
     finite_number,
@@ -51,28 +51,37 @@ STABILITY_NAMES = (
     'longitudinal_slope',                      # psi' of eq. 34 (rad)
     *(f'in_contact_{leg}' for leg in LEGS),    # 1 in contact, 0 lifted
     *(f'normal_force_{leg}' for leg in LEGS),  # N along the contact normal
-    'odometry_residual',                       # m/s, rolling-constraint misfit of odometry
 )
 
 
 @dataclass(frozen=True)
-class EstimatorOutput:
-    """Everything the estimator knows at one stamp."""
+class PostureOutput:
+    """The posture side of one estimate (what the control chain waits for)."""
 
     estimate: PostureEstimate
     posture_rate: np.ndarray       # (7,) filtered d pi / dt
+    margin: float                  # force-angle stability margin (rad)
+    in_contact: np.ndarray         # (4,) bool
+    normal_forces: np.ndarray      # (4,) N along the contact normal, 0 without sensors
+
+
+@dataclass(frozen=True)
+class OdometryOutput:
     position: np.ndarray           # (3,) odom position of G
     attitude: np.ndarray           # (3,) roll, pitch, odometric yaw
     linear_velocity: np.ndarray    # (3,) of G in base_link
     angular_velocity: np.ndarray   # (3,) gyro, base_link
-    margin: float                  # force-angle stability margin (rad)
-    in_contact: np.ndarray         # (4,) bool
-    normal_forces: np.ndarray      # (4,) N
-    odometry_residual: float
+    odometry_residual: float       # m/s, misfit of the rolling constraints
+
+
+@dataclass(frozen=True)
+class EstimatorOutput(PostureOutput, OdometryOutput):
+    """Everything the estimator knows at one stamp."""
 
 
 class StateEstimatorCore:
-    """The estimator without ROS: direct kinematics, pi_dot filter, odometry, margin.
+    """The estimator without ROS: direct kinematics, pi_dot filter, contact flags and
+    stability margin (:meth:`posture`), then kinematic odometry (:meth:`odometry`).
 
     Odometry (end of sec. 4.4): the least-squares platform twist that explains the
     measured joint rates under rolling without slip, with the angular rates taken from the
@@ -91,6 +100,7 @@ class StateEstimatorCore:
         self._stamp = None
         self._posture = None
         self._posture_rate = np.zeros(7)
+        self._dt = None
         self.position = np.zeros(3)
         self.yaw = 0.0
         self._world_velocity = np.zeros(3)
@@ -99,55 +109,63 @@ class StateEstimatorCore:
     def update(self, stamp: int, joint_position: np.ndarray, joint_velocity: np.ndarray,
                roll: float, pitch: float, gyro: np.ndarray,
                forces: np.ndarray | None = None) -> EstimatorOutput:
-        """One estimate from the 16 joint values (JOINT_NAMES order), the inclinometer's
-        roll and pitch, the gyro (base_link) and the contact forces (4,3, base_link)."""
+        """Both steps at once: see :meth:`posture` and :meth:`odometry`."""
+        posture = self.posture(stamp, joint_position, roll, pitch, forces)
+        odometry = self.odometry(posture.estimate, joint_position, joint_velocity, gyro)
+        return EstimatorOutput(**vars(posture), **vars(odometry))
+
+    def posture(self, stamp: int, joint_position: np.ndarray, roll: float, pitch: float,
+                forces: np.ndarray | None = None) -> PostureOutput:
+        """pi from the 16 joint values (JOINT_NAMES order) and the inclinometer's roll and
+        pitch (direct kinematics), its rate, and the contact state from the forces (4,3,
+        base_link, ground on wheel)."""
         legs = joint_position.reshape(4, 4)
         alpha, beta, gamma = legs[:, 0], legs[:, 1], legs[:, 2]
         estimate = direct_kinematics(self.geometry, roll, pitch, alpha, beta, gamma)
         posture = np.asarray(estimate.posture, dtype=float)
-
         dt = None if self._stamp is None else (stamp - self._stamp) * 1e-9
-        fresh = dt is None or dt > self.max_step
-        if fresh:
+        self._dt = None if dt is None or dt > self.max_step else dt
+        if self._dt is None:
             self._posture_rate = np.zeros(7)
         else:
             blend = dt / (self.rate_time_constant + dt)
             self._posture_rate += blend * ((posture - self._posture) / dt - self._posture_rate)
-
-        # Angular rates from the gyro (eq. 4); only rho_dot comes from the joint rates.
-        try:
-            phi_dot = np.linalg.solve(t_phi(roll, pitch), gyro)
-        except np.linalg.LinAlgError:
-            phi_dot = np.zeros(3)
-        configuration = Configuration(roll=roll, pitch=pitch, alpha=alpha, beta=beta,
-                                      gamma=gamma, normals=estimate.normals)
-        x_dot, residual = _platform_velocity(self.geometry, configuration, joint_velocity,
-                                             phi_dot)
-        cy, sy = np.cos(self.yaw), np.sin(self.yaw)
-        world_velocity = np.array([cy * x_dot[0] - sy * x_dot[1],
-                                   sy * x_dot[0] + cy * x_dot[1], x_dot[2]])
-        if not fresh:
-            self.position = self.position + 0.5 * dt * (world_velocity + self._world_velocity)
-            self.yaw += 0.5 * dt * (phi_dot[2] + self._yaw_rate)
-        self._world_velocity, self._yaw_rate = world_velocity, float(phi_dot[2])
-        linear_velocity = rotation_matrix(roll, pitch).T @ x_dot[:3]
-
+        self._stamp, self._posture = stamp, posture
         if forces is None:
-            normal_forces = np.full(4, np.nan)
+            normal_forces = np.zeros(4)
             in_contact = np.ones(4, dtype=bool)
         else:
             normal_forces = np.einsum('ij,ij->i', forces, estimate.normals)
             in_contact = normal_forces > self.contact_threshold
         margin = self._margin(roll, pitch, alpha, beta, estimate.contact_points, in_contact)
+        return PostureOutput(estimate, self._posture_rate.copy(), margin, in_contact,
+                             normal_forces)
 
-        self._stamp, self._posture = stamp, posture
-        return EstimatorOutput(
-            estimate=estimate, posture_rate=self._posture_rate.copy(),
-            position=self.position.copy(), attitude=np.array([roll, pitch, self.yaw]),
-            linear_velocity=linear_velocity, angular_velocity=np.asarray(gyro, float),
-            margin=margin, in_contact=in_contact,
-            normal_forces=np.nan_to_num(normal_forces, nan=0.0),
-            odometry_residual=residual)
+    def odometry(self, estimate: PostureEstimate, joint_position: np.ndarray,
+                 joint_velocity: np.ndarray, gyro: np.ndarray) -> OdometryOutput:
+        """Integrate the platform velocity over the step that :meth:`posture` just took."""
+        roll, pitch = float(estimate.posture[0]), float(estimate.posture[1])
+        legs = joint_position.reshape(4, 4)
+        try:  # angular rates from the gyro (eq. 4); rho_dot from the joint rates
+            phi_dot = np.linalg.solve(t_phi(roll, pitch), gyro)
+        except np.linalg.LinAlgError:
+            phi_dot = np.zeros(3)
+        configuration = Configuration(roll=roll, pitch=pitch, alpha=legs[:, 0],
+                                      beta=legs[:, 1], gamma=legs[:, 2],
+                                      normals=estimate.normals)
+        x_dot, residual = platform_velocity_from_joint_rates(self.geometry, configuration,
+                                                             joint_velocity, phi_dot=phi_dot)
+        cy, sy = np.cos(self.yaw), np.sin(self.yaw)
+        world_velocity = np.array([cy * x_dot[0] - sy * x_dot[1],
+                                   sy * x_dot[0] + cy * x_dot[1], x_dot[2]])
+        if self._dt is not None:
+            self.position = self.position + 0.5 * self._dt * (world_velocity +
+                                                              self._world_velocity)
+            self.yaw += 0.5 * self._dt * (phi_dot[2] + self._yaw_rate)
+        self._world_velocity, self._yaw_rate = world_velocity, float(phi_dot[2])
+        return OdometryOutput(self.position.copy(), np.array([roll, pitch, self.yaw]),
+                              rotation_matrix(roll, pitch).T @ x_dot[:3],
+                              np.asarray(gyro, dtype=float), float(residual))
 
     def _margin(self, roll, pitch, alpha, beta, contact_points, in_contact) -> float:
         """Force-angle margin (Papadopoulos and Rey 2000) of gravity on the whole-robot COM
@@ -162,17 +180,7 @@ class StateEstimatorCore:
         return float(result.margin_rad)
 
 
-def _platform_velocity(geometry, configuration, joint_velocity, phi_dot):
-    result = platform_velocity_from_joint_rates(geometry, configuration, joint_velocity,
-                                                phi_dot=phi_dot)
-    if isinstance(result, tuple):
-        x_dot, residual = result
-    else:
-        x_dot, residual = result.x_dot, result.residual
-    return np.asarray(x_dot, dtype=float), float(residual)
-
-
-class StateEstimator(Node):
+class StateEstimator(SuiteNode):
     """ROS adapter of :class:`StateEstimatorCore` (lock-step join on the stamp)."""
 
     def __init__(self, **kwargs):
@@ -307,7 +315,7 @@ class StateEstimator(Node):
     def _estimate(self, stamp, stamp_msg, position, velocity, imu, forces) -> None:
         roll, pitch, gyro = imu
         try:
-            out = self.core.update(stamp, position, velocity, roll, pitch, gyro, forces)
+            out = self.core.posture(stamp, position, roll, pitch, forces)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.diagnostics.reject('estimation_failed', str(error))
             return
@@ -317,13 +325,20 @@ class StateEstimator(Node):
             self.diagnostics.reject('estimation_failed', 'non-finite posture')
             return
         self._last_stamp = stamp
+        # The control chain first; odometry feeds only the trajectory controller.
         self._publish_plane(stamp_msg, estimate)
         writer = self._posture_writer
         writer.position[:] = estimate.posture
         writer.velocity[:] = out.posture_rate
         self.posture_pub.publish(writer.stamped(stamp_msg))
-        self._publish_odom(stamp_msg, out)
         self._publish_stability(stamp_msg, out)
+        try:
+            odometry = self.core.odometry(estimate, position, velocity, gyro)
+        except (ValueError, np.linalg.LinAlgError) as error:
+            self.diagnostics.reject('odometry_failed', str(error))
+        else:
+            self._publish_odom(stamp_msg, odometry)
+            self.diagnostics.values['odometry_residual'] = f'{odometry.odometry_residual:.2e}'
         self._update_diagnostics(out)
 
     # -- outputs -------------------------------------------------------------------------
@@ -339,7 +354,7 @@ class StateEstimator(Node):
         o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
         self.plane_pub.publish(plane)
 
-    def _publish_odom(self, stamp_msg, out: EstimatorOutput) -> None:
+    def _publish_odom(self, stamp_msg, out: OdometryOutput) -> None:
         if not all_finite(out.position, out.attitude, out.linear_velocity):
             self.diagnostics.reject('odometry_failed', 'non-finite odometry')
             return
@@ -355,17 +370,16 @@ class StateEstimator(Node):
         ang.x, ang.y, ang.z = (float(v) for v in out.angular_velocity)
         self.odom_pub.publish(odom)
 
-    def _publish_stability(self, stamp_msg, out: EstimatorOutput) -> None:
+    def _publish_stability(self, stamp_msg, out: PostureOutput) -> None:
         estimate = out.estimate
         eta, theta = float(estimate.eta_s), float(estimate.theta_s)
-        values = np.concatenate((
-            [out.margin, eta, theta, longitudinal_slope(eta, theta)],
-            out.in_contact.astype(float), out.normal_forces, [out.odometry_residual]))
+        values = np.concatenate(([out.margin, eta, theta, longitudinal_slope(eta, theta)],
+                                 out.in_contact.astype(float), out.normal_forces))
         writer = self._stability_writer
         writer.position[:] = np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0)
         self.stability_pub.publish(writer.stamped(stamp_msg))
 
-    def _update_diagnostics(self, out: EstimatorOutput) -> None:
+    def _update_diagnostics(self, out: PostureOutput) -> None:
         diagnostics = self.diagnostics
         diagnostics.values['processed'] += 1
         diagnostics.values['force_angle_margin'] = f'{out.margin:.3f}'

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from hylos_posture.model.rotations import rpy_from_quaternion
@@ -30,6 +29,7 @@ from hylos_posture.nodes.common import (
     Diagnostics,
     JointStateWriter,
     ParameterTable,
+    SuiteNode,
     finite_number,
     finite_vector,
     one_of,
@@ -166,7 +166,7 @@ class TrajectoryControllerCore:
         return TrajectoryCommand(velocity, errors, state)
 
 
-class TrajectoryController(Node):
+class TrajectoryController(SuiteNode):
     """ROS adapter of :class:`TrajectoryControllerCore`."""
 
     def __init__(self, **kwargs):
