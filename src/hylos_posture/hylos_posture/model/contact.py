@@ -38,13 +38,23 @@ def validate_normals(normals, normalise: bool = False) -> np.ndarray:
     return array
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k,3) arrays (cheaper than np.cross at this size)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def wheel_plane_normals(wheel_axes, normals) -> np.ndarray:
     """m_i: n_i projected on the wheel plane (perpendicular to y_i), normalised, (4,3)."""
     wheel_axes = np.asarray(wheel_axes, dtype=float)
     normals = np.asarray(normals, dtype=float)
-    projected = normals - np.einsum('ij,ij->i', normals, wheel_axes)[:, None] * wheel_axes
-    norms = np.sqrt(np.einsum('ij,ij->i', projected, projected))
-    if np.any(norms < PARALLEL_TOLERANCE):
+    along = (normals * wheel_axes).sum(axis=-1)
+    projected = normals - along[..., None] * wheel_axes
+    norms = np.sqrt((projected * projected).sum(axis=-1))
+    if norms.min() < PARALLEL_TOLERANCE:
         legs = np.flatnonzero(norms < PARALLEL_TOLERANCE).tolist()
         raise ValueError(f'wheel axis parallel to the contact normal (wheel lying flat) on '
                          f'legs {legs}')
@@ -75,11 +85,11 @@ def contact_frames(wheel_axes, normals) -> np.ndarray:
     normals = validate_normals(normals)
     if wheel_axes.shape != (4, 3):
         raise ValueError(f'wheel_axes must have shape (4, 3), got {wheel_axes.shape}')
-    tangents = np.cross(wheel_axes, normals)
+    tangents = cross(wheel_axes, normals)
     norms = np.sqrt(np.einsum('ij,ij->i', tangents, tangents))
     if np.any(norms < PARALLEL_TOLERANCE):
         legs = np.flatnonzero(norms < PARALLEL_TOLERANCE).tolist()
         raise ValueError(f'wheel axis parallel to the contact normal on legs {legs}')
     tangents /= norms[:, None]
-    laterals = np.cross(normals, tangents)
+    laterals = cross(normals, tangents)
     return np.stack((tangents, laterals, normals), axis=2)

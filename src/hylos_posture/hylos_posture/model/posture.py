@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import contact_points, validate_normals
+from .contact import contact_points, validate_normals, wheel_plane_normals
 from .kinematics import Configuration
 from .leg import wheel_axes, wheel_centres
 from .rotations import rotation_matrix
@@ -53,7 +53,11 @@ def slope_angles(plane_normal, roll: float, pitch: float) -> tuple[float, float]
     uphill = Z_0 - world[2] * world
     if np.linalg.norm(uphill) < 1e-12 or np.linalg.norm(heading) < 1e-12:
         return eta, 0.0
-    return eta, math.atan2(world @ np.cross(uphill, heading), uphill @ heading)
+    # N . (u x x'), written out: np.cross costs more than the whole rest here.
+    triple = (world[0] * (uphill[1] * heading[2] - uphill[2] * heading[1]) +
+              world[1] * (uphill[2] * heading[0] - uphill[0] * heading[2]) +
+              world[2] * (uphill[0] * heading[1] - uphill[1] * heading[0]))
+    return eta, math.atan2(triple, uphill @ heading)
 
 
 def longitudinal_slope(eta_s: float, theta_s: float) -> float:
@@ -82,7 +86,7 @@ class PostureEstimate:
 
 
 def direct_kinematics(geometry, roll, pitch, alpha, beta, gamma=None, *,
-                      max_iterations: int = 20, tolerance: float = 1e-12
+                      max_iterations: int = 20, tolerance: float = 1e-10
                       ) -> PostureEstimate:
     """pi from the inclinometer (roll, pitch) and the joint encoders (sec. 4.4).
 
@@ -94,7 +98,7 @@ def direct_kinematics(geometry, roll, pitch, alpha, beta, gamma=None, *,
     axes = wheel_axes(alpha, beta, gamma)
     normal = rotation_matrix(roll, pitch).T @ Z_0
     for iterations in range(1, max_iterations + 1):  # noqa: B007
-        points = contact_points(geometry, centres, axes, normal)
+        points = centres - geometry.wheel_radius * wheel_plane_normals(axes, normal)
         centroid, new_normal = average_contact_plane(points)
         moved = float(np.max(np.abs(new_normal - normal)))
         normal = new_normal
@@ -245,7 +249,7 @@ def _equal_load_posture(geometry, eta_s, theta_s, z_g, half, tolerance, max_iter
         points = contact_points(geometry, centres, wheel_axes(c.alpha, c.beta, c.gamma),
                                 c.normals)
         offset = points.mean(axis=0) - centre_of_mass(geometry, c.alpha, c.beta)
-        return float(np.cross(offset, down)[1])
+        return float(offset[2] * down[0] - offset[0] * down[2])  # (offset x down)_y
 
     if not reachable(0.0):
         raise ValueError(f'posture with clearance {z_g:.3f} out of the joint limits')

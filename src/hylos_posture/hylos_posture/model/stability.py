@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .contact import cross
+
 
 @dataclass(frozen=True, eq=False)
 class ForceAngleStability:
@@ -70,26 +72,24 @@ def force_angle_margin(support_points, com, net_force) -> ForceAngleStability:
     if len(hull) < 3:
         raise ValueError('support points are collinear seen along the net force')
     edges = np.array([(hull[k], hull[(k + 1) % len(hull)]) for k in range(len(hull))])
-    angles, measures = [], []
-    for start, end in edges:
-        axis = points[end] - points[start]
-        axis /= np.linalg.norm(axis)
-        lever = points[start] - com
-        lever -= (lever @ axis) * axis
-        pushed = force - (force @ axis) * axis
-        lever_unit = lever / np.linalg.norm(lever)
-        pushed_norm = np.linalg.norm(pushed)
-        if pushed_norm < 1e-12:
-            angles.append(0.0)
-            measures.append(0.0)
-            continue
-        pushed_unit = pushed / pushed_norm
-        angle = np.arccos(np.clip(lever_unit @ pushed_unit, -1.0, 1.0))
-        sign = 1.0 if np.cross(lever_unit, pushed_unit) @ axis >= 0.0 else -1.0
-        distance = -lever + (lever @ pushed_unit) * pushed_unit
-        angles.append(sign * angle)
-        measures.append(sign * angle * np.linalg.norm(distance) * magnitude)
-    per_edge = np.array(angles)
+    # All edges at once: axis a, lever l (COM to axis, perpendicular to it) and the force
+    # component f_a perpendicular to the axis.
+    axes = points[edges[:, 1]] - points[edges[:, 0]]
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    levers = points[edges[:, 0]] - com
+    levers -= (levers * axes).sum(axis=1)[:, None] * axes
+    pushed = force - (axes @ force)[:, None] * axes
+    lever_units = levers / np.linalg.norm(levers, axis=1)[:, None]
+    pushed_norms = np.linalg.norm(pushed, axis=1)
+    pushed_units = pushed / np.maximum(pushed_norms, 1e-300)[:, None]
+    angles = np.arccos(np.clip((lever_units * pushed_units).sum(axis=1), -1.0, 1.0))
+    signs = np.where((cross(lever_units, pushed_units) * axes).sum(axis=1) >= 0.0, 1.0,
+                     -1.0)
+    # Force along the axis: no tipping moment about it, the margin there is zero.
+    angles = np.where(pushed_norms < 1e-12, 0.0, signs * angles)
+    distances = -levers + (levers * pushed_units).sum(axis=1)[:, None] * pushed_units
+    measures = angles * np.linalg.norm(distances, axis=1) * magnitude
+    per_edge = angles
     tipping = int(np.argmin(per_edge))
     return ForceAngleStability(float(per_edge[tipping]), per_edge, tipping, edges,
                                float(measures[tipping]))

@@ -20,10 +20,12 @@ because they answer different questions (least effort, no internal force).
 """
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from .contact import cross
 from .kinematics import Configuration, leg_kinematics
 from .leg import knee_positions, leg_jacobians, wheel_centres
 from .rotations import rotation_matrix, t_phi
@@ -47,11 +49,22 @@ def body_centres(geometry, alpha, beta) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def centre_of_mass(geometry, alpha, beta) -> np.ndarray:
-    """Whole-robot centre of mass in base_link (3,) (platform at G plus the legs)."""
-    link1, link2, wheels = body_centres(geometry, alpha, beta)
-    moment = (geometry.mass_link1 * link1.sum(axis=0) + geometry.mass_link2 *
-              link2.sum(axis=0) + geometry.mass_wheel * wheels.sum(axis=0))
-    return moment / geometry.total_mass
+    """Whole-robot centre of mass in base_link (3,) (platform at G plus the legs).
+
+    Sums of :func:`body_centres` written out: each body sits at its hip plus L1 u1 (link 1
+    direction) weighted 1/2 (link 1) or 1 (beyond), plus L2 u2 weighted 1/2 (link 2) or 1.
+    """
+    alpha = np.asarray(alpha, dtype=float)
+    ab = alpha + np.asarray(beta, dtype=float)
+    m1, m2, mw = geometry.mass_link1, geometry.mass_link2, geometry.mass_wheel
+    first = (0.5 * m1 + m2 + mw) * geometry.l1
+    second = (0.5 * m2 + mw) * geometry.l2
+    com = (m1 + m2 + mw) * geometry.hips.sum(axis=0)
+    com[0] += first * math.fsum(np.cos(alpha).tolist()) + second * math.fsum(
+        np.cos(ab).tolist())
+    com[2] += first * math.fsum(np.sin(alpha).tolist()) + second * math.fsum(
+        np.sin(ab).tolist())
+    return com / geometry.total_mass
 
 
 def gravity_wrench(geometry, configuration: Configuration, gravity: float = GRAVITY
@@ -61,7 +74,7 @@ def gravity_wrench(geometry, configuration: Configuration, gravity: float = GRAV
     rotation = rotation_matrix(c.roll, c.pitch)
     weight = np.array([0.0, 0.0, -geometry.total_mass * gravity])
     com = centre_of_mass(geometry, c.alpha, c.beta)
-    moment = np.cross(com, rotation.T @ weight)
+    moment = cross(com[None, :], (rotation.T @ weight)[None, :])[0]
     return np.concatenate((-weight, -t_phi(c.roll, c.pitch).T @ moment))
 
 

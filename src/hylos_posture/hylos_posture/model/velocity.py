@@ -13,9 +13,9 @@ no steering column) for comparison.
 
 import numpy as np
 
+from .contact import cross
 from .kinematics import Configuration, LegKinematics, leg_kinematics
-from .leg import Y_P
-from .rotations import rotation_matrix, skew, t_phi
+from .rotations import rotation_matrix, t_phi
 
 
 def platform_matrices(kinematics: LegKinematics, roll: float, pitch: float) -> np.ndarray:
@@ -24,8 +24,12 @@ def platform_matrices(kinematics: LegKinematics, roll: float, pitch: float) -> n
     coupling = t_phi(roll, pitch)
     blocks = np.empty((4, 3, 6))
     blocks[:, :, :3] = rotation.T
-    for leg in range(4):
-        blocks[leg, :, 3:] = -skew(kinematics.contact_points[leg]) @ coupling
+    points = kinematics.contact_points
+    minus_skew = np.zeros((4, 3, 3))
+    minus_skew[:, 0, 1], minus_skew[:, 1, 0] = points[:, 2], -points[:, 2]
+    minus_skew[:, 0, 2], minus_skew[:, 2, 0] = -points[:, 1], points[:, 1]
+    minus_skew[:, 1, 2], minus_skew[:, 2, 1] = points[:, 0], -points[:, 0]
+    blocks[:, :, 3:] = minus_skew @ coupling
     return blocks
 
 
@@ -46,10 +50,10 @@ def leg_joint_columns(kinematics: LegKinematics, geometry, exact: bool = True) -
     columns = np.zeros((4, 3, 4))
     columns[:, :, :2] = kinematics.leg_jacobians
     if exact:
-        link_turn = np.cross(Y_P, lever)
-        columns[:, :, 0] -= link_turn
-        columns[:, :, 1] -= link_turn
-        columns[:, :, 2] = np.cross(kinematics.steering_axes, lever)
+        # y_p x lever = (lever_z, 0, -lever_x)
+        columns[:, 0, :2] -= lever[:, 2:3]
+        columns[:, 2, :2] += lever[:, 0:1]
+        columns[:, :, 2] = cross(kinematics.steering_axes, lever)
     columns[:, :, 3] = -geometry.wheel_radius * kinematics.tangents
     return columns
 
@@ -62,10 +66,10 @@ def joint_jacobian(kinematics: LegKinematics, geometry, exact: bool = True) -> n
     columns = leg_joint_columns(kinematics, geometry, exact)
     frames_t = np.transpose(kinematics.contact_frames, (0, 2, 1))
     blocks = np.einsum('lij,ljk->lik', frames_t, columns)
-    jacobian = np.zeros((12, 16))
-    for leg in range(4):
-        jacobian[3 * leg:3 * leg + 3, 4 * leg:4 * leg + 4] = blocks[leg]
-    return jacobian
+    jacobian = np.zeros((4, 3, 4, 4))
+    legs = np.arange(4)
+    jacobian[legs, :, legs, :] = blocks
+    return jacobian.reshape(12, 16)
 
 
 def locomotion_constraint_matrix(kinematics: LegKinematics, geometry, roll: float,
