@@ -12,6 +12,7 @@ from hylos_posture.model.sampling import random_configuration
 from hylos_posture.model.statics import body_centres, leg_weight_forces
 from hylos_posture.model.velocity import (
     joint_jacobian,
+    leg_joint_columns,
     locomotion_matrix,
     platform_matrices,
     slip_velocity,
@@ -98,13 +99,15 @@ def test_locomotion_matrix_is_velocity_of_platform_fixed_point(seed):
 
 
 @pytest.mark.parametrize('seed', SEEDS)
-def test_normal_rows_of_j_are_derivatives_of_contact_height(seed):
-    """n_i . dp_i/d(alpha, beta, gamma) with n_i fixed in base_link equals the n row of
-    J_i: the rim contact point moves normal to the ground like the wheel's material point
-    (envelope theorem), so the solver's contact rows keep the wheels on the ground."""
+def test_contact_point_derivatives_match_j_up_to_rolling(seed):
+    """dp_i/d(alpha, beta, gamma) of the rim contact point (n_i fixed in base_link) equals
+    the J_i column (velocity of the wheel's material point at p_i) plus a multiple of t_i:
+    the contact point only rolls around the rim relative to the wheel. So the l and n
+    components agree, which makes the solver's contact rows keep the wheel on the ground
+    and its lateral row exact."""
     c = random_configuration(GEOMETRY, np.random.default_rng(seed))
     kin = leg_kinematics(GEOMETRY, c)
-    jac = joint_jacobian(kin, GEOMETRY).reshape(4, 3, 4, 4)
+    columns = leg_joint_columns(kin, GEOMETRY)
 
     def points(alpha, beta, gamma):
         centres = wheel_centres(GEOMETRY, alpha, beta)
@@ -117,34 +120,34 @@ def test_normal_rows_of_j_are_derivatives_of_contact_height(seed):
         args_plus[joint] = args_plus[joint] + delta
         args_minus[joint] = args_minus[joint] - delta
         numeric = (points(*args_plus) - points(*args_minus)) / (2 * STEP)
-        heights = np.einsum('ij,ij->i', c.normals, numeric)
-        expected = np.array([jac[leg, 2, leg, joint] for leg in range(4)])
-        np.testing.assert_allclose(heights, expected, atol=1e-8)
+        difference = numeric - columns[:, :, joint]
+        in_contact_frame = np.einsum('lji,lj->li', kin.contact_frames, difference)
+        np.testing.assert_allclose(in_contact_frame[:, 1:], 0.0, atol=1e-8)
+        assert np.max(np.abs(numeric)) > 1e-3
 
 
 @pytest.mark.parametrize('seed', SEEDS)
-def test_normal_rows_of_l_are_derivatives_of_contact_height_over_ground(seed):
-    """Platform pose moves, ground fixed in the world: the height of the world contact
-    point above the ground plane changes at the rate of the n row of L."""
+def test_contact_point_over_ground_moves_like_l_up_to_rolling(seed):
+    """Platform pose moves, ground fixed in the world (so n_i turns in base_link): the
+    world contact point moves at R L_i x_dot plus a multiple of t_i."""
     rng = np.random.default_rng(seed)
     c = random_configuration(GEOMETRY, rng)
     kin = leg_kinematics(GEOMETRY, c)
-    lin = locomotion_matrix(kin, c.roll, c.pitch).reshape(4, 3, 6)
+    blocks = platform_matrices(kin, c.roll, c.pitch)
     world_normals = (c.rotation @ c.normals.T).T
-    centres = kin.centres
-    axes = kin.wheel_axes
     x_dot = rng.uniform(-1.0, 1.0, 6)
     pose = np.array([0.0, 0.0, 0.0, c.roll, c.pitch, 0.0])
-    for leg in range(4):
-        normal = world_normals[leg]
 
-        def height(q, leg=leg, normal=normal):
-            rotation = rotation_matrix(*q[3:])
-            seen = np.tile(rotation.T @ normal, (4, 1))
-            p = contact_points(GEOMETRY, centres, axes, seen)[leg]
-            return np.atleast_1d(normal @ (q[:3] + rotation @ p))
-        numeric = central(height, pose, x_dot)[0]
-        np.testing.assert_allclose(numeric, lin[leg, 2] @ x_dot, atol=1e-8)
+    def world_points(q):
+        rotation = rotation_matrix(*q[3:])
+        seen = (rotation.T @ world_normals.T).T
+        p = contact_points(GEOMETRY, kin.centres, kin.wheel_axes, seen)
+        return q[:3] + (rotation @ p.T).T
+    numeric = c.rotation.T @ central(world_points, pose, x_dot).T
+    for leg in range(4):
+        difference = numeric[:, leg] - blocks[leg] @ x_dot
+        np.testing.assert_allclose(kin.contact_frames[leg].T[1:] @ difference, 0.0,
+                                   atol=1e-8)
 
 
 def _wheel_orientation(alpha_beta: float, gamma: float, spin: float) -> np.ndarray:
