@@ -31,10 +31,13 @@ STEER_GAIN = 50.0
 # Share of the remaining travel a leg joint may cover in one physics step near a limit.
 LIMIT_APPROACH = 0.5
 SETTLE_TIME = 0.25
+# Leg servo: rate = commanded rate + LEG_GAIN (reference - angle), 1/s and rad.
+LEG_GAIN = 20.0
+LEG_WINDUP = 0.02
 SPAWN_CLEARANCE = 0.001
-# Constraint force mixing of the whole world. 1e-4 gives each wheel about 0.23 mm of
-# sinkage under its 29 N share (about 1.3e5 N/m, a hard tyre); held leg joints then creep
-# by about 0.06 cfm rad/s per N m of load torque (0.4 mrad/s at 6 N m).
+# Constraint force mixing of the whole world: 1e-4 gives each wheel about 0.23 mm of
+# sinkage under its 29 N share (about 1.3e5 N/m, a hard tyre). It also softens the joint
+# motors, which the leg servo's position loop makes up for.
 DEFAULT_CFM = 1e-4
 
 
@@ -160,21 +163,19 @@ class HylosWorld:
         c = self.client
         c.resetSimulation()
         c.setGravity(0.0, 0.0, -GRAVITY)
-        # The MLCP (Dantzig) solver resolves the statically indeterminate four-wheel
-        # support symmetrically (equal loads on a symmetric stance), where projected
-        # Gauss-Seidel leaves an order-dependent split of 10 % or more; it is also faster
-        # here. Bullet falls back to Gauss-Seidel when it fails. The MLCP ignores
-        # per-contact stiffness; the global CFM is what makes the ground compliant (see
-        # docs/sim.md): without it a 20 um leg-length error puts the whole load on one
-        # diagonal pair of wheels, and no contact-force feedback (eq. 37) can work.
+        # Bullet's sequential-impulse solver, not its MLCP (Dantzig): the MLCP bounds
+        # friction by a lagged normal impulse and let wheels pull up to 8 times the
+        # Coulomb limit. The global CFM makes the ground compliant (docs/sim.md): rigid,
+        # a 20 um leg-length error put the whole load on one diagonal pair of wheels.
         c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
-                                    constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
+                                    constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_SI,
                                     globalCFM=cfm)
         self.terrain_id = self._load_terrain(self.terrain)
         self.robot = self._load_robot()
         self.steps = 0
         self._command_rates = np.zeros(16)
         self._steer_target = np.zeros(4)
+        self._leg_reference = np.zeros(8)
         self._last_velocity = np.zeros(3)
         self._last_velocity_step = 0
         self._acceleration = np.zeros(3)
@@ -301,6 +302,7 @@ class HylosWorld:
         nominal[0::4], nominal[1::4] = g.alpha_nominal, g.beta_nominal
         for joint, angle in zip(self.joint_index, nominal, strict=True):
             c.resetJointState(self.robot, joint, float(angle), 0.0)
+        self._leg_reference = nominal[self._legs].copy()
         local = nominal_wheel_centres(g)
         roll = pitch = 0.0
         for _ in range(2):
@@ -355,9 +357,17 @@ class HylosWorld:
         g = self.geometry
         rates[self._steer] = np.clip(STEER_GAIN * (self._steer_target - q[self._steer]),
                                      -g.steer_rate, g.steer_rate)
+        legs = self._legs
+        # Leg servos track the integral of the commanded rate, as a motor drive with an
+        # encoder loop does: without it the loaded joints creep through the solver's
+        # compliance and the stance slowly twists. The reference stays near the joint
+        # so that a stalled joint does not wind up.
+        self._leg_reference = np.clip(self._leg_reference + rates[legs] * self.dt,
+                                      q[legs] - LEG_WINDUP, q[legs] + LEG_WINDUP)
+        rates[legs] = np.clip(rates[legs] + LEG_GAIN * (self._leg_reference - q[legs]),
+                              -g.leg_rate, g.leg_rate)
         # Slow leg joints down as they reach a limit so they stop on it, never past it.
         approach = LIMIT_APPROACH * self.physics_rate
-        legs = self._legs
         rates[legs] = np.clip(rates[legs], approach * (self._q_min[legs] - q[legs]),
                               approach * (self._q_max[legs] - q[legs]))
         c.setJointMotorControlArray(self.robot, self.joint_index, pybullet.VELOCITY_CONTROL,

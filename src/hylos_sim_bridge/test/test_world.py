@@ -209,3 +209,18 @@ def test_noise_is_seeded_and_off_means_exact():
     finally:
         for w in worlds + [exact]:
             w.close()
+
+
+def test_friction_never_exceeds_the_coulomb_limit_while_the_legs_move(flat_world):
+    rng = np.random.default_rng(0)
+    c = flat_world.client
+    worst = 0.0
+    for k in range(150):
+        if k % 10 == 0:
+            rates = rng.uniform(-0.3, 0.3, 4)
+            flat_world.set_command(rates, -rates, ZERO, rng.uniform(-1.0, 1.0, 4))
+        flat_world.step(4)
+        for point in c.getContactPoints(flat_world.robot, flat_world.terrain_id):
+            if point[9] > 1.0:
+                worst = max(worst, math.hypot(point[10], point[12]) / point[9])
+    assert 0.5 < worst <= flat_world.friction.lateral * (1.0 + 1e-6)
