@@ -6,6 +6,8 @@ The three processes start once for the module; each test sets the parameters it 
 and publishes its own cmd_vel, so the tests do not depend on each other's order.
 """
 
+import time
+
 import numpy as np
 import pytest
 from hylos_posture.model.geometry import JOINT_NAMES, load_default_geometry
@@ -39,6 +41,14 @@ def rig(tmp_path_factory):
                          'stability_margin': 2, 'contact_plane': 3},
             publishers={'joint_commands': 1, 'posture': 1, 'posture_rate': 1, 'odom': 1}), \
             rig.log_tails()
+        # Matched on both ends of every topic: our cmd_vel reaches the solver.
+        deadline = time.monotonic() + 20.0
+        while True:
+            rig.probe.cmd_vel(rig.next_stamp(), 0.1)
+            rig.spin_for(0.05)
+            if np.any(run(rig, 1)[0][1] != 0.0):
+                break
+            assert time.monotonic() < deadline, 'the solver never used our cmd_vel'
         yield rig
 
 
@@ -65,7 +75,7 @@ def run(rig, steps, feed_back_steering=False, **sensors):
     gamma = sensors.pop('gamma', np.zeros(4))
     out = []
     for _ in range(steps):
-        stamp = rig.next_stamp()
+        stamp = rig.advance_stamp(10_000_000)  # 100 Hz of stamp time, whatever the load
         probe.sensors(stamp, gamma=gamma, **sensors)
         msg = probe.step(rig.executor)
         assert msg is not None, f'no joint_commands at {stamp}\n{rig.log_tails()}'
@@ -103,8 +113,10 @@ def test_roll_command_steers_and_does_not_slip_once_fed_back(rig, nominal_mode):
     setpoint = nominal_posture(GEOMETRY) + np.array([0.05, 0, 0, 0, 0, 0, 0])
     assert rig.set_parameters('posture_controller', [Parameter('mode', value='commanded')])[
         0].successful
-    rig.probe.setpoint(setpoint)
-    rig.spin_for(0.2)
+    deadline = time.monotonic() + 10.0
+    while received(rig, 'posture_rate', run(rig, 1)[0][0]).velocity[0] == 0.0:
+        rig.probe.setpoint(setpoint)   # until the controller has it
+        assert time.monotonic() < deadline, 'posture_setpoint never arrived'
     steps = run(rig, 6, feed_back_steering=True)
     stamp, u, gamma, measured = steps[-1]
     rate = np.asarray(received(rig, 'posture_rate', stamp).velocity)

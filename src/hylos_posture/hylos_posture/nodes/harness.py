@@ -262,11 +262,19 @@ class ProbeRig:
                        ) -> bool:
         """Until every topic has at least the given numbers of subscribers / publishers."""
         node = self.node
+        # Our own publishers: wait until they have matched the readers (not only seen them
+        # in the graph), or the first message on a topic can be lost.
+        ours = {pub.topic_name.lstrip('/'): pub for pub in node.publishers}
+
+        def subscribed(topic, count):
+            pub = ours.get(topic)
+            return (pub.get_subscription_count() if pub else node.count_subscribers(topic)
+                    ) >= count
 
         def ready():
             if any(not p.running for p in self.processes):
                 raise RuntimeError('a node process died:\n' + self.log_tails())
-            return (all(node.count_subscribers(t) >= n for t, n in subscribers.items())
+            return (all(subscribed(t, n) for t, n in subscribers.items())
                     and all(node.count_publishers(t) >= n for t, n in publishers.items()))
 
         return spin_until(self.executor, ready, timeout)
@@ -274,6 +282,11 @@ class ProbeRig:
     def next_stamp(self, period_ns: int = 10_000_000) -> int:
         """Stamps on the wall clock (the nodes' clock), at least one period apart."""
         self._stamp = max(time.time_ns(), self._stamp + period_ns)
+        return self._stamp
+
+    def advance_stamp(self, period_ns: int) -> int:
+        """Exactly one period after the last stamp, whatever the wall clock says."""
+        self._stamp += period_ns
         return self._stamp
 
     def spin_for(self, seconds: float) -> None:
