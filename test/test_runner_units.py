@@ -68,6 +68,18 @@ def test_load_spread_and_lift_off():
     assert metrics.longest_run(t, np.ones(100, bool)) == pytest.approx(1.0)
 
 
+def test_contact_chatter_is_not_a_lift_off_but_a_real_one_is():
+    t = np.arange(200) * 0.01
+    chatter = np.tile([0.0, 60.0], 100)          # one physics step in two carries the load
+    norms = np.column_stack([chatter, np.full(200, 30.0), np.full(200, 30.0),
+                             np.where((t >= 0.5) & (t < 0.8), 0.0, 30.0)])
+    lift = metrics.lift_off(t, norms, threshold=1.0, window=5)
+    assert lift['lift_off_longest_s'][0] == 0.0
+    assert lift['lift_off_longest_s'][3] == pytest.approx(0.3)
+    assert metrics.lift_off(t, norms, threshold=1.0)['lift_off_longest_s'][0] == pytest.approx(0.01)
+    assert np.allclose(metrics.moving_average(np.full(7, 3.0), 4), 3.0)
+
+
 def test_odometry_drift_aligns_the_start_pose():
     s = np.linspace(0.0, 1.0, 11)
     gt = np.column_stack((2.0 + s * 0.0, 1.0 + s))          # heading +y from (2, 1)

@@ -106,10 +106,12 @@ def test_node_parameters_reach_each_node_and_strings_are_quoted():
     assert all(p['use_sim_time'] is True for p in params.values())
     assert params['posture_controller']['mode'] == 'off'
     assert params['sim_bridge']['mode'] == 'lockstep'
-    args = ros_arguments(params['posture_controller'], 'hylos.yaml')
+    args = ros_arguments('posture_controller', params['posture_controller'], 'hylos.yaml')
     assert args[:3] == ['--ros-args', '--params-file', 'hylos.yaml']
-    # rcl reads an unquoted `off` as a boolean
-    assert 'mode:="off"' in args and 'use_sim_time:=true' in args
+    # rcl reads an unquoted `off` as a boolean; a plain -p would lose to hylos.yaml's
+    # posture_controller section
+    assert 'posture_controller:mode:="off"' in args
+    assert 'posture_controller:use_sim_time:=true' in args
 
 
 def test_straight_reference_has_the_length_speed_and_timing_asked():

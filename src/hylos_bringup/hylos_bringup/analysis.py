@@ -187,7 +187,8 @@ def _slip_values(msg) -> list[float]:
 
 
 def add_derived_columns(columns: dict, scenario: Scenario) -> dict:
-    """Reference, desired attitude, vertical loads and force norms, from the raw columns."""
+    """Reference, desired attitude, vertical loads and contact force norms, from the raw
+    columns."""
     t = columns['t']
     reference = reference_trajectory(scenario)
     ref = reference.position_at(t)
@@ -198,9 +199,10 @@ def add_derived_columns(columns: dict, scenario: Scenario) -> dict:
     forces = np.stack([np.column_stack([columns[f'force_{leg}_{a}'] for a in 'xyz'])
                        for leg in LEGS], axis=1)
     loads = metrics.vertical_loads(forces, columns['gt_roll'], columns['gt_pitch'])
+    norms = np.linalg.norm(forces, axis=2)
     for k, leg in enumerate(LEGS):
         columns[f'load_{leg}'] = loads[:, k]
-        columns[f'force_norm_{leg}'] = np.linalg.norm(forces[:, k], axis=1)
+        columns[f'force_norm_{leg}'] = norms[:, k]
     return columns
 
 
@@ -214,7 +216,22 @@ def desired_pitch(scenario: Scenario, yaw: np.ndarray) -> np.ndarray:
     return np.zeros_like(np.asarray(yaw, dtype=float))
 
 
-def stability_margins(columns: dict, contact_force: float, max_evaluations: int = 2000
+def contact_window(columns: dict, scenario: Scenario) -> int:
+    """The scenario's contact window in samples."""
+    t = columns['t']
+    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
+    return max(1, int(round(scenario.metrics.contact_window / period)))
+
+
+def in_contact(columns: dict, scenario: Scenario) -> np.ndarray:
+    """(n, 4) wheel in contact: force norm, averaged over the contact window, at or above
+    the scenario's contact force."""
+    norms = np.column_stack([columns[f'force_norm_{leg}'] for leg in LEGS])
+    return metrics.moving_average(norms, contact_window(columns, scenario)) >= \
+        scenario.metrics.contact_force
+
+
+def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int = 2000
                       ) -> np.ndarray:
     """Force-angle stability margin (rad, Papadopoulos and Rey 2000) at each step, from the
     true roll and pitch and the measured joints: contact points of the direct kinematic
@@ -233,21 +250,18 @@ def stability_margins(columns: dict, contact_force: float, max_evaluations: int 
     margins = np.full(n, np.nan)
     joints = {kind: np.column_stack([columns[f'{kind}_{leg}'] for leg in LEGS])
               for kind in ('alpha', 'beta', 'steer')}
-    norms = np.column_stack([np.linalg.norm(np.column_stack(
-        [columns[f'force_{leg}_{a}'] for a in 'xyz']), axis=1) for leg in LEGS])
     weight = np.array([0.0, 0.0, -geometry.total_mass * GRAVITY])
     for k in range(0, n, stride):
         roll, pitch = columns['gt_roll'][k], columns['gt_pitch'][k]
         alpha, beta, gamma = joints['alpha'][k], joints['beta'][k], joints['steer'][k]
         if not np.all(np.isfinite([roll, pitch, *alpha, *beta, *gamma])):
             continue
-        contact = norms[k] >= contact_force
-        if np.count_nonzero(contact) < 3:
+        if np.count_nonzero(contact[k]) < 3:
             margins[k] = 0.0
             continue
         estimate = direct_kinematics(geometry, roll, pitch, alpha, beta, gamma)
         net_force = rotation_matrix(roll, pitch).T @ weight
-        margins[k] = force_angle_margin(estimate.contact_points[contact],
+        margins[k] = force_angle_margin(estimate.contact_points[contact[k]],
                                         centre_of_mass(geometry, alpha, beta),
                                         net_force).margin_rad
     valid = np.isfinite(margins)
@@ -274,7 +288,7 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
     loads = np.column_stack([columns[f'load_{leg}'] for leg in LEGS])[window]
     norms = np.column_stack([columns[f'force_norm_{leg}'] for leg in LEGS])
     slips = np.column_stack([columns[f'slip_{leg}'] for leg in LEGS])
-    in_contact = norms >= scenario.metrics.contact_force
+    contact = in_contact(columns, scenario)
     summary = {
         'scenario': scenario.name,
         'terrain': scenario.terrain.kind,
@@ -294,10 +308,11 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
     if stability is not None:
         summary['stability_margin_min_deg'] = float(np.degrees(np.nanmin(stability)))
     summary.update(metrics.load_spread(loads))
-    summary.update(metrics.lift_off(t[window], norms[window], scenario.metrics.contact_force))
+    summary.update(metrics.lift_off(t[window], norms[window], scenario.metrics.contact_force,
+                                    contact_window(columns, scenario)))
     finite_slip = np.isfinite(slips)
     summary.update(metrics.slip_figures(np.where(finite_slip, slips, 0.0),
-                                        in_contact & finite_slip))
+                                        contact & finite_slip))
     summary.update(metrics.path_errors(t, position, path, final_ref,
                                        start_time=scenario.trajectory.start_time))
     summary['final_heading_error_deg'] = float(np.degrees(

@@ -102,10 +102,40 @@ def longest_run(t: np.ndarray, flags: np.ndarray) -> float:
     return best
 
 
-def lift_off(t: np.ndarray, force_norms: np.ndarray, threshold: float) -> dict:
-    """Per wheel, the longest time its contact force stayed below ``threshold`` N."""
-    force_norms = np.asarray(force_norms, dtype=float)
-    longest = [longest_run(t, force_norms[:, i] < threshold) for i in range(4)]
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average along axis 0 over ``window`` samples (shrunk at the ends).
+
+    The bridge samples each wheel's contact force at one physics step per control step;
+    on stiff contacts that single step chatters between zero and twice the load, so the
+    in-contact decision reads the force averaged over a few steps.
+    """
+    values = np.asarray(values, dtype=float)
+    if window <= 1 or len(values) == 0:
+        return values
+    window = int(window)
+    kernel = np.ones(window)
+    ends = (window // 2, window - 1 - window // 2)
+    ones = np.pad(np.ones(len(values)), ends)
+    padded = np.pad(values, [ends] + [(0, 0)] * (values.ndim - 1))
+    counts = np.convolve(ones, kernel, mode='valid')
+    sums = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode='valid'), 0, padded)
+    return sums / counts.reshape((-1,) + (1,) * (values.ndim - 1))
+
+
+def lift_off(t: np.ndarray, force_norms: np.ndarray, threshold: float, window: int = 1
+             ) -> dict:
+    """Per wheel, the longest time its contact force stayed below ``threshold`` N.
+
+    The force is averaged over ``window`` samples first (see :func:`moving_average`); a
+    run of k lifted averages is a run of k + window - 1 force-free samples, which is what
+    is reported.
+    """
+    smoothed = moving_average(force_norms, window)
+    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    longest = []
+    for i in range(4):
+        run = longest_run(t, smoothed[:, i] < threshold)
+        longest.append(run + (window - 1) * period if run > 0.0 else 0.0)
     return {'lift_off_longest_s': [float(v) for v in longest],
             'lift_off_max_s': float(max(longest))}
 

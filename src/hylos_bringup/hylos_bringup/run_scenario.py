@@ -71,14 +71,16 @@ def config_file() -> Path:
     return Path(get_package_share_directory('hylos_bringup')) / 'config' / 'hylos.yaml'
 
 
-def ros_arguments(parameters: dict, params_file: Path) -> list[str]:
-    """``--ros-args --params-file hylos.yaml -p name:=value ...`` of one node.
+def ros_arguments(node: str, parameters: dict, params_file: Path) -> list[str]:
+    """``--ros-args --params-file hylos.yaml -p node:name:=value ...`` of one node.
 
-    Strings are quoted: rcl reads ``-p`` values as YAML, where ``off`` is a boolean.
+    The overrides name the node: a plain ``-p`` goes to ``/**``, which the node's own
+    section of hylos.yaml outranks whatever the order. Strings are quoted: rcl reads
+    ``-p`` values as YAML, where ``off`` is a boolean.
     """
     args = ['--ros-args', '--params-file', str(params_file)]
     for name, value in parameters.items():
-        args += ['-p', f'{name}:={_yaml_value(value)}']
+        args += ['-p', f'{node}:{name}:={_yaml_value(value)}']
     return args
 
 
@@ -223,16 +225,27 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
         parameters = node_parameters(scenario)
 
         def start(package: str, name: str) -> None:
-            proc = node_process(package, name, env, ros_arguments(parameters[name], params_file),
-                                log_dir / f'{name}.log')
+            args = ros_arguments(name, parameters[name], params_file)
+            proc = node_process(package, name, env, args, log_dir / f'{name}.log')
             processes.append(proc.start())
+
+        wall0 = time.monotonic()
+
+        def phase(text: str) -> None:
+            if not quiet:
+                print(f'[run_scenario] {text} ({time.monotonic() - wall0:.1f} s)',
+                      file=sys.stderr)
 
         for name in CONTROL_NODES:
             start('hylos_posture', name)
         _wait_for_nodes(executor, node, processes, CONTROL_NODES, recorder)
+        phase('control nodes up')
         _send_path(executor, node, path_pub, path_message(scenario), processes)
+        phase('reference path delivered')
         start('hylos_sim_bridge', 'sim_bridge')
         _wait_for_nodes(executor, node, processes, ('sim_bridge',), recorder)
+        phase('sim_bridge up')
+        announced = False
 
         end_sim = None
         deadline = time.monotonic() + START_TIMEOUT + scenario.duration / 0.05
@@ -246,6 +259,9 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
             _check_alive(processes)
             if state.start_sim is not None and end_sim is None:
                 end_sim = state.start_sim + scenario.duration
+            if state.start_wall is not None and not announced:
+                phase('lock-step running')
+                announced = True
             if progress is not None and state.start_sim is not None:
                 progress.update(state.sim - state.start_sim, _rtf(state))
             if end_sim is not None and state.sim >= end_sim - 1e-9:
@@ -331,7 +347,7 @@ def _send_path(executor, node, publisher, message, processes) -> None:
 def _write_results(scenario: Scenario, folder: Path, rtf: float) -> dict:
     columns, checks = analysis.read_run(folder / 'bag' / 'bag_0.mcap')
     columns = analysis.add_derived_columns(columns, scenario)
-    stability = analysis.stability_margins(columns, scenario.metrics.contact_force)
+    stability = analysis.stability_margins(columns, analysis.in_contact(columns, scenario))
     columns['stability_margin'] = stability
     summary = analysis.summarize(columns, checks, scenario, rtf, stability)
     (folder / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')

@@ -70,11 +70,13 @@ class Trajectory:
 @dataclass(frozen=True)
 class Metrics:
     """How the run is judged: errors count from ``settle_time``; tipped over beyond
-    ``tip_angle`` (rad) of roll or pitch; a wheel is lifted below ``contact_force`` N."""
+    ``tip_angle`` (rad) of roll or pitch; a wheel is lifted while its contact force,
+    averaged over ``contact_window`` s, is below ``contact_force`` N."""
 
     settle_time: float = 0.0
     tip_angle: float = math.radians(45.0)
     contact_force: float = 1.0
+    contact_window: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -213,13 +215,15 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
     if trajectory.ramp < 0.0 or trajectory.start_time < 0.0:
         raise ValueError('trajectory.ramp, trajectory.start_time: must not be negative')
     posture_doc = _mapping(document.get('posture'), 'posture', {'mode'})
-    metrics_doc = _mapping(document.get('metrics'), 'metrics', {'settle_time', 'tip_angle_deg',
-                                                                'contact_force'})
+    metrics_doc = _mapping(document.get('metrics'), 'metrics', {
+        'settle_time', 'tip_angle_deg', 'contact_force', 'contact_window'})
     metrics = Metrics(
         settle_time=_number(metrics_doc.get('settle_time', 0.0), 'metrics.settle_time'),
         tip_angle=math.radians(_positive(metrics_doc.get('tip_angle_deg', 45.0),
                                          'metrics.tip_angle_deg')),
-        contact_force=_positive(metrics_doc.get('contact_force', 1.0), 'metrics.contact_force'))
+        contact_force=_positive(metrics_doc.get('contact_force', 1.0), 'metrics.contact_force'),
+        contact_window=_positive(metrics_doc.get('contact_window', 0.05),
+                                 'metrics.contact_window'))
     parameters = _mapping(document.get('parameters'), 'parameters', set(NODES))
     for node, values in parameters.items():
         _mapping(values, f'parameters.{node}')
