@@ -76,7 +76,8 @@ def test_contact_chatter_is_not_a_lift_off_but_a_real_one_is():
     lift = metrics.lift_off(t, norms, threshold=1.0, window=5)
     assert lift['lift_off_longest_s'][0] == 0.0
     assert lift['lift_off_longest_s'][3] == pytest.approx(0.3)
-    assert metrics.lift_off(t, norms, threshold=1.0)['lift_off_longest_s'][0] == pytest.approx(0.01)
+    raw = metrics.lift_off(t, norms, threshold=1.0)
+    assert raw['lift_off_longest_s'][0] == pytest.approx(0.01)
     assert np.allclose(metrics.moving_average(np.full(7, 3.0), 4), 3.0)
 
 
