@@ -33,6 +33,7 @@ from rcl_interfaces.msg import (
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
@@ -122,6 +123,10 @@ class SimBridge(Node):
 
     def __init__(self, **kwargs):
         super().__init__('sim_bridge', **kwargs)
+        if self.get_parameter('use_sim_time').value:
+            # The bridge is the clock: it never listens to its own /clock.
+            self.set_parameters([Parameter('use_sim_time', value=False)])
+            self.get_logger().info('use_sim_time ignored: this node publishes the clock')
         self._declare_parameters()
         p = self._read_start_parameters()
         self.mode = p['mode']

@@ -72,3 +72,13 @@ def test_bad_start_up_parameters_are_refused_with_the_reason(context, overrides,
     params = [Parameter(name, value=value) for name, value in overrides.items()]
     with pytest.raises(ValueError, match=message):
         SimBridge(context=context, parameter_overrides=params)
+
+
+def test_the_bridge_never_runs_on_its_own_sim_time(context):
+    node = SimBridge(context=context,
+                     parameter_overrides=[Parameter('use_sim_time', value=True)])
+    try:
+        assert node.get_parameter('use_sim_time').value is False
+        assert not node.get_clock().ros_time_is_active
+    finally:
+        node.destroy_node()
