@@ -8,6 +8,7 @@ and returns a :class:`Readings` of every sensor (DESIGN.md sections 3 and 4).
 
 import math
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 
@@ -159,6 +160,10 @@ class HylosWorld:
         self.friction = friction
         self.noise = noise
         self._rng = np.random.default_rng(int(seed))
+        if client is None and gui and sys.platform.startswith('linux') \
+                and not os.environ.get('DISPLAY'):
+            # PyBullet would exit the whole process on a failed GUI connection.
+            raise ValueError('gui requested but no display (DISPLAY is not set)')
         self.client = client or BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
         c.resetSimulation()

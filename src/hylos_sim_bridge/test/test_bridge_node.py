@@ -67,8 +67,11 @@ def test_runtime_parameters_are_validated_and_start_up_ones_are_fixed(context):
     ({'terrain.type': 'slope', 'terrain.height': 0.1}, 'no parameter height'),
     ({'terrain.type': 'heightmap'}, 'file'),
     ({'geometry.l1': -0.2}, 'l1'),
+    ({'gui': True}, 'display'),
 ])
-def test_bad_start_up_parameters_are_refused_with_the_reason(context, overrides, message):
+def test_bad_start_up_parameters_are_refused_with_the_reason(context, overrides, message,
+                                                            monkeypatch):
+    monkeypatch.delenv('DISPLAY', raising=False)
     params = [Parameter(name, value=value) for name, value in overrides.items()]
     with pytest.raises(ValueError, match=message):
         SimBridge(context=context, parameter_overrides=params)
