@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 from hylos_bringup.run_scenario import ros_arguments
 from hylos_bringup.scenario import (
     available_scenarios,
@@ -137,3 +138,11 @@ def test_s_curve_runs_at_the_speed_along_the_curve_and_heads_along_its_tangent()
     moving = speed > 0.5 * s.trajectory.speed
     assert np.allclose(heading[moving], 0.5 * (ref.yaw[1:] + ref.yaw[:-1])[moving], atol=0.02)
     assert ref.x[-1] == pytest.approx(s.trajectory.length)
+
+
+def test_exponent_numbers_in_parameters_stay_numbers():
+    # YAML 1.1 (PyYAML) reads 1e-4 as the string '1e-4'
+    s = scenario_from_dict('x', yaml.safe_load(
+        'parameters:\n  inverse_velocity_solver: {contact_force_gain: 1e-4, mode: slope}\n'))
+    solver = node_parameters(s)['inverse_velocity_solver']
+    assert solver['contact_force_gain'] == pytest.approx(1e-4) and solver['mode'] == 'slope'

@@ -7,6 +7,7 @@ node on top of hylos.yaml; :func:`reference_trajectory` samples the planned path
 """
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -370,5 +371,17 @@ def node_parameters(scenario: Scenario) -> dict[str, dict]:
     params['posture_controller']['mode'] = scenario.posture_mode
     params['trajectory_controller']['mode'] = scenario.trajectory.controller
     for node, values in scenario.parameters.items():
-        params[node].update(values)
+        params[node].update({key: _number_like(value) for key, value in values.items()})
     return params
+
+
+_FLOAT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$')
+
+
+def _number_like(value):
+    """YAML 1.1 reads ``1e-4`` (no dot) as a string; a parameter value meant a number."""
+    if isinstance(value, str) and _FLOAT.match(value.strip()):
+        return float(value)
+    if isinstance(value, list):
+        return [_number_like(v) for v in value]
+    return value
