@@ -29,17 +29,15 @@ def force_angle_margin(support_points, com, net_force, legs=None) -> ForceAngleS
     order = [legs.index(leg) for leg in _AROUND if leg in legs]
     ring = points[order]
     force = np.asarray(net_force, dtype=float)
-    com = np.asarray(com, dtype=float)
-    angles = np.empty(len(ring))
-    for i, start in enumerate(ring):
-        axis = ring[(i + 1) % len(ring)] - start
-        axis /= np.linalg.norm(axis)
-        project = np.eye(3) - np.outer(axis, axis)
-        normal = project @ (start - com)
-        along = project @ force
-        normal /= np.linalg.norm(normal)
-        along /= np.linalg.norm(along)
-        sign = 1.0 if np.cross(normal, along) @ axis >= 0.0 else -1.0
-        angles[i] = sign * np.arccos(np.clip(normal @ along, -1.0, 1.0))
+    axes = np.roll(ring, -1, axis=0) - ring
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    # Components normal to each tipping axis: of the COM-to-axis vector and of the force.
+    arm = ring - np.asarray(com, dtype=float)
+    normal = arm - np.einsum('ij,ij->i', arm, axes)[:, None] * axes
+    along = force - (axes @ force)[:, None] * axes
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    along /= np.linalg.norm(along, axis=1)[:, None]
+    sign = np.where(np.einsum('ij,ij->i', np.cross(normal, along), axes) >= 0.0, 1.0, -1.0)
+    angles = sign * np.arccos(np.clip(np.einsum('ij,ij->i', normal, along), -1.0, 1.0))
     edge = int(np.argmin(angles))
     return ForceAngleStability(float(angles[edge]), angles, edge)

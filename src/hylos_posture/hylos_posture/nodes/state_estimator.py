@@ -250,6 +250,7 @@ class StateEstimator(SuiteNode):
             return
         if self._last_stamp is not None and stamp <= self._last_stamp:
             if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
+                self.run_deferred()
                 self.plane_pub.publish(self._plane)
                 self.posture_pub.publish(self._posture_writer.msg)
                 self.odom_pub.publish(self._odom)
@@ -313,6 +314,7 @@ class StateEstimator(SuiteNode):
             self._estimate(stamp, stamp_msg, position, velocity, imu, forces)
 
     def _estimate(self, stamp, stamp_msg, position, velocity, imu, forces) -> None:
+        self.run_deferred()   # the odometry of the previous stamp integrates first
         roll, pitch, gyro = imu
         try:
             out = self.core.posture(stamp, position, roll, pitch, forces)
@@ -332,14 +334,17 @@ class StateEstimator(SuiteNode):
         writer.velocity[:] = out.posture_rate
         self.posture_pub.publish(writer.stamped(stamp_msg))
         self._publish_stability(stamp_msg, out)
+        self._update_diagnostics(out)
+        self.defer(lambda: self._odometry(stamp_msg, estimate, position, velocity, gyro))
+
+    def _odometry(self, stamp_msg, estimate, position, velocity, gyro) -> None:
         try:
             odometry = self.core.odometry(estimate, position, velocity, gyro)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.diagnostics.reject('odometry_failed', str(error))
-        else:
-            self._publish_odom(stamp_msg, odometry)
-            self.diagnostics.values['odometry_residual'] = f'{odometry.odometry_residual:.2e}'
-        self._update_diagnostics(out)
+            return
+        self._publish_odom(stamp_msg, odometry)
+        self.diagnostics.values['odometry_residual'] = f'{odometry.odometry_residual:.2e}'
 
     # -- outputs -------------------------------------------------------------------------
 
