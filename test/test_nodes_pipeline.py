@@ -41,10 +41,13 @@ def rig(tmp_path_factory):
                          'stability_margin': 2, 'contact_plane': 3},
             publishers={'joint_commands': 1, 'posture': 1, 'posture_rate': 1, 'odom': 1}), \
             rig.log_tails()
+        # Stamp time starts on the wall clock and then advances 10 ms a step, whatever the
+        # load: a jump longer than posture_rate_timeout would (rightly) stop the rover.
+        rig.next_stamp()
         # Matched on both ends of every topic: our cmd_vel reaches the solver.
         deadline = time.monotonic() + 20.0
         while True:
-            rig.probe.cmd_vel(rig.next_stamp(), 0.1)
+            rig.probe.cmd_vel(rig.advance_stamp(10_000_000), 0.1)
             rig.spin_for(0.05)
             if np.any(run(rig, 1)[0][1] != 0.0):
                 break
@@ -57,7 +60,7 @@ def nominal_mode(rig):
     """Every test starts in nominal mode with zero cmd_vel and leaves it so."""
     assert rig.set_parameters('posture_controller', [Parameter('mode', value='nominal')])[
         0].successful
-    rig.probe.cmd_vel(rig.next_stamp(), 0.0)
+    rig.probe.cmd_vel(rig.advance_stamp(10_000_000), 0.0)
     yield
     rig.set_parameters('posture_controller', [Parameter('mode', value='nominal')])
 
@@ -88,7 +91,7 @@ def run(rig, steps, feed_back_steering=False, **sensors):
 
 
 def test_forward_speed_gives_wheel_rates_v_over_r(rig, nominal_mode):
-    rig.probe.cmd_vel(rig.next_stamp(), 0.1)
+    rig.probe.cmd_vel(rig.advance_stamp(10_000_000), 0.1)
     *_, (_, u, gamma, _) = run(rig, 3)
     legs = u.reshape(4, 3)
     np.testing.assert_allclose(legs[:, 2], 0.1 / R, rtol=1e-6)
@@ -97,7 +100,7 @@ def test_forward_speed_gives_wheel_rates_v_over_r(rig, nominal_mode):
 
 
 def test_yaw_rate_gives_tangent_steering(rig, nominal_mode):
-    rig.probe.cmd_vel(rig.next_stamp(), 0.0, 0.0, 0.2)
+    rig.probe.cmd_vel(rig.advance_stamp(10_000_000), 0.0, 0.0, 0.2)
     *_, (_, u, gamma, _) = run(rig, 4, feed_back_steering=True)
     points = direct_kinematics(GEOMETRY, 0, 0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal,
                                gamma).contact_points
@@ -193,7 +196,7 @@ def test_invalid_parameters_are_refused(rig, nominal_mode):
     result, = rig.set_parameters('state_estimator', [Parameter('geometry.lx', value=0.5)])
     assert not result.successful   # the robot description is read-only
     # Still working, in nominal mode.
-    rig.probe.cmd_vel(rig.next_stamp(), 0.1)
+    rig.probe.cmd_vel(rig.advance_stamp(10_000_000), 0.1)
     *_, (_, u, _, _) = run(rig, 2)
     np.testing.assert_allclose(u[2::3], 0.1 / R, rtol=1e-6)
 
@@ -201,7 +204,7 @@ def test_invalid_parameters_are_refused(rig, nominal_mode):
 def test_nan_and_malformed_input_never_give_nan_and_show_in_diagnostics(rig, nominal_mode):
     probe = rig.probe
     probe.diagnostics.clear()
-    stamp = rig.next_stamp()
+    stamp = rig.advance_stamp(10_000_000)
     probe.sensors(stamp)
     bad = JointState(header=probe._joint_msg.header, name=list(JOINT_NAMES),
                      position=[float('nan')] * 16, velocity=[0.0] * 16)

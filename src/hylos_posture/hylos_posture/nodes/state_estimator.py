@@ -23,6 +23,7 @@ from hylos_posture.model.rotations import (
     rpy_from_quaternion,
     t_phi,
 )
+from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
 from hylos_posture.nodes.common import (
@@ -42,7 +43,6 @@ from hylos_posture.nodes.common import (
     run_nodes,
     stamp_ns,
 )
-from hylos_posture.nodes.stability_margin import force_angle_margin
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (
@@ -175,8 +175,7 @@ class StateEstimatorCore:
         com = centre_of_mass(self.geometry, alpha, beta)
         weight = rotation_matrix(roll, pitch).T @ np.array(
             [0.0, 0.0, -self.geometry.total_mass * GRAVITY])
-        result = force_angle_margin(contact_points[in_contact], com, weight,
-                                    np.flatnonzero(in_contact))
+        result = force_angle_margin(contact_points[in_contact], com, weight)
         return float(result.margin_rad)
 
 
