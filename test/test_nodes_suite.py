@@ -24,6 +24,7 @@ def test_suite_runs_the_four_nodes_and_drives_at_the_constant_velocity(tmp_path)
             publishers={'joint_commands': 1, 'cmd_vel': 1, 'posture_rate': 1}), rig.log_tails()
         assert spin_until(rig.executor, lambda: NAMES <= set(rig.node.get_node_names()), 10.0)
         assert len(rig.processes) == 1
+        rig.next_stamp()   # stamp time from the wall clock on (the solver's sensor time-out)
         deadline = time.monotonic() + 20.0
         wheels = []
         while len(wheels) < 3 or not np.allclose(wheels[-3:], 0.1 / GEOMETRY.wheel_radius):
@@ -37,5 +38,7 @@ def test_suite_runs_the_four_nodes_and_drives_at_the_constant_velocity(tmp_path)
         stamp = rig._stamp
         # The cmd_vel the solver used at t_k is the one the trajectory controller
         # published for t_(k-1), on that step's odom.
-        cmd = rig.probe.history['cmd_vel'][stamp - 10_000_000]
+        history = rig.probe.history.setdefault('cmd_vel', {})
+        assert spin_until(rig.executor, lambda: stamp - 10_000_000 in history, 5.0)
+        cmd = history[stamp - 10_000_000]
         assert cmd.twist.linear.x == pytest.approx(0.1)

@@ -11,6 +11,7 @@ import signal
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
+from contextlib import ExitStack
 
 import numpy as np
 import rclpy
@@ -23,6 +24,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -267,6 +269,19 @@ class LeanExecutor(SingleThreadedExecutor):
         if any(True for node in nodes for _ in node.waitables):
             super().spin_once(timeout_sec)
             return True
+        with ExitStack() as held:
+            # shutdown() may destroy the executor's guard conditions from another thread:
+            # hold them (and the context) for the wait, as rclpy does. Node entities must,
+            # as with any executor, not be destroyed while the executor spins.
+            try:
+                held.enter_context(self._context.handle)
+                held.enter_context(self._guard.handle)
+                held.enter_context(self._sigint_gc.handle)
+            except (AttributeError, InvalidHandle):
+                return False   # shut down
+            return self._round(nodes, timeout_sec)
+
+    def _round(self, nodes, timeout_sec: float | None) -> bool:
         subscriptions = [e for node in nodes for e in node.subscriptions]
         timers = [e for node in nodes for e in node.timers]
         clients = [e for node in nodes for e in node.clients]
@@ -274,9 +289,8 @@ class LeanExecutor(SingleThreadedExecutor):
         guards = [e for node in nodes for e in node.guards] + [self._guard, self._sigint_gc]
         key = tuple(map(len, (subscriptions, timers, clients, services, guards)))
         if key != self._wait_key:
-            with self._context.handle:
-                self._wait_set = _rclpy.WaitSet(key[0], key[4], key[1], key[2], key[3], 0,
-                                                self._context.handle)
+            self._wait_set = _rclpy.WaitSet(key[0], key[4], key[1], key[2], key[3], 0,
+                                            self._context.handle)
             self._wait_key = key
         wait_set = self._wait_set
         wait_set.clear_entities()

@@ -1,0 +1,137 @@
+"""Shared node machinery: stamp buffers, joint look-up, parameter tables, and the
+LeanExecutor (direct callbacks, parameter services, timers, deferred work when idle)."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from hylos_posture.nodes.common import (
+    QOS,
+    JointIndex,
+    LeanExecutor,
+    ParameterTable,
+    StampedBuffer,
+    SuiteNode,
+    finite_vector,
+    one_of,
+)
+from hylos_posture.nodes.harness import spin_until
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Empty
+
+
+def test_stamped_buffer_finds_by_stamp_and_refuses_older():
+    buffer = StampedBuffer(size=3)
+    assert buffer.add(10, 'a') and buffer.add(20, 'b')
+    assert buffer.add(20, 'again')            # a lock-step repeat is not an error
+    assert buffer.find(20) == 'b'             # and does not replace the first
+    assert not buffer.add(15, 'late')
+    assert buffer.find(15) is None and buffer.find(14, tolerance=4) == 'a'
+    assert buffer.newest_before(20) == (10, 'a') and buffer.newest_before(10) is None
+    buffer.add(30, 'c')
+    buffer.add(40, 'd')
+    assert buffer.find(10) is None and len(buffer) == 3
+
+
+def test_joint_index_reorders_and_rejects():
+    index = JointIndex(('a', 'b', 'c'))
+    msg = JointState(name=['c', 'a', 'b'], position=[3.0, 1.0, 2.0], velocity=[30.0, 10.0, 20.0])
+    position, velocity = index.read(msg)
+    np.testing.assert_array_equal(position, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(velocity, [10.0, 20.0, 30.0])
+    for bad in (JointState(name=['a', 'b'], position=[1.0, 2.0], velocity=[0.0, 0.0]),
+                JointState(name=['a', 'b', 'c'], position=[1.0, 2.0], velocity=[0.0] * 3),
+                JointState(name=['a', 'b', 'c'], position=[1.0, np.nan, 2.0],
+                           velocity=[0.0] * 3),
+                JointState(name=['a', 'a', 'c'], position=[0.0] * 3, velocity=[0.0] * 3)):
+        with pytest.raises(ValueError):
+            index.read(bad)
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_parameter_table_is_all_or_nothing(context):
+    node = SuiteNode('table', context=context)
+    applied = []
+    table = ParameterTable(node, applied.append)
+    table.add('mode', 'a', 'mode', one_of('a', 'b'))
+    table.add('gains', [1.0, 2.0], 'gains', finite_vector(2, positive=True))
+    table.start()
+    assert applied[-1] == {'mode': 'a', 'gains': [1.0, 2.0]}
+    result = node.set_parameters_atomically([Parameter('mode', value='b'),
+                                             Parameter('gains', value=[1.0, -2.0])])
+    assert not result.successful and 'gains' in result.reason
+    assert len(applied) == 1 and node.get_parameter('mode').value == 'a'
+    assert node.set_parameters([Parameter('mode', value='b')])[0].successful
+    assert applied[-1]['mode'] == 'b'
+    node.destroy_node()
+
+
+def test_lean_executor_runs_deferred_work_after_the_chain_and_serves_parameters(context):
+    """Three hops in one process: the deferred job runs only once the last hop is done;
+    timers fire; a parameter client in another context gets its answers."""
+    order = []
+    first = SuiteNode('first', context=context)
+    second = SuiteNode('second', context=context)
+    second.declare_parameter('gain', 1.0)
+    out_a = first.create_publisher(Empty, 'a', QOS)
+    out_b = second.create_publisher(Empty, 'b', QOS)
+    out_c = first.create_publisher(Empty, 'c', QOS)
+
+    def on_a(_):
+        order.append('a')
+        second.defer(lambda: order.append('deferred'))
+        out_b.publish(Empty())
+
+    first.create_subscription(Empty, 'b', lambda _: (order.append('b'), out_c.publish(Empty())),
+                              QOS)
+    second.create_subscription(Empty, 'a', on_a, QOS)
+    second.create_subscription(Empty, 'c', lambda _: order.append('c'), QOS)
+    ticks = []
+    first.create_timer(0.01, lambda: ticks.append(1))
+    executor = LeanExecutor(context=context)
+    executor.add_node(first)
+    executor.add_node(second)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        while out_a.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        out_a.publish(Empty())
+        deadline = time.monotonic() + 5.0
+        while 'deferred' not in order and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert order == ['a', 'b', 'c', 'deferred']
+        assert ticks
+        client_context = Context()
+        rclpy.init(context=client_context)
+        try:
+            client_node = rclpy.create_node('client', context=client_context)
+            from rclpy.executors import SingleThreadedExecutor
+            from rclpy.parameter_client import AsyncParameterClient
+            client_executor = SingleThreadedExecutor(context=client_context)
+            client_executor.add_node(client_node)
+            client = AsyncParameterClient(client_node, 'second')
+            assert spin_until(client_executor, client.services_are_ready, 5.0)
+            future = client.set_parameters([Parameter('gain', value=2.5)])
+            assert spin_until(client_executor, future.done, 5.0)
+            assert future.result().results[0].successful
+            assert second.get_parameter('gain').value == 2.5
+        finally:
+            rclpy.try_shutdown(context=client_context)
+    finally:
+        executor.shutdown()
+        thread.join(5.0)
+        first.destroy_node()
+        second.destroy_node()
