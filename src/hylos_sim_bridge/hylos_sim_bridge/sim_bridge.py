@@ -167,6 +167,7 @@ class SimBridge(Node):
         self._accepted = 0
         self._rejected = 0
         self._step_timeouts = 0
+        self._differing = 0
         self._last_rejection = ''
         self._recent_problem = False
         self._log_times = {}
@@ -440,7 +441,10 @@ class SimBridge(Node):
         self._recent_problem = True
         self._throttled('reject', f'joint_commands rejected ({self._rejected} so far): '
                                   f'{reason}; the last valid command stays in force')
-        # Report at once, but at most every EXTRA_DIAGNOSTICS_PERIOD of sim time.
+        self._report_now()
+
+    def _report_now(self) -> None:
+        """Diagnostics at once, but at most every EXTRA_DIAGNOSTICS_PERIOD of sim time."""
         if self.stamp_ns - self._last_extra_diag >= EXTRA_DIAGNOSTICS_PERIOD * NANO:
             self._last_extra_diag = self.stamp_ns
             self._publish_diagnostics()
@@ -450,7 +454,18 @@ class SimBridge(Node):
         current = self.stamp_ns
         if self.mode == 'lockstep':
             if stamp == current - self.period_ns and self.k > 0:
-                return  # a late duplicate answer to the step already taken (t_0 repeats)
+                # A second answer to the step already taken (t_0 is published several
+                # times). Harmless if equal; if not, the run depends on arrival order.
+                rates, steer, _ = parse_command(msg)
+                if rates is not None and not (np.array_equal(rates, self._rates)
+                                              and np.array_equal(steer, self._steer)):
+                    self._differing += 1
+                    self._recent_problem = True
+                    self._throttled('differing', f'{self._differing} steps got two different '
+                                    f'commands; the first one was applied (stamp '
+                                    f'{stamp / NANO:.6f} s)')
+                    self._report_now()
+                return
             if stamp != current:
                 when = 'stale' if stamp < current else 'future'
                 self._reject(f'{when} stamp {stamp / NANO:.6f} s, waiting for '
@@ -524,7 +539,8 @@ class SimBridge(Node):
         elif self._recent_problem:
             status.level = DiagnosticStatus.WARN
             status.message = (f'commands rejected: {self._rejected}, step time-outs: '
-                              f'{self._step_timeouts}; last rejection: '
+                              f'{self._step_timeouts}, differing duplicates: '
+                              f'{self._differing}; last rejection: '
                               f'{self._last_rejection or "none"}')
         else:
             status.level, status.message = DiagnosticStatus.OK, 'running'
@@ -533,6 +549,7 @@ class SimBridge(Node):
             'real_time_factor': f'{self._rtf:.3f}', 'started': str(self._started),
             'commands_accepted': str(self._accepted), 'commands_rejected': str(self._rejected),
             'last_rejection': self._last_rejection, 'step_timeouts': str(self._step_timeouts),
+            'differing_duplicate_commands': str(self._differing),
             'wheels_in_contact': ''.join('1' if c else '0' for c in reading.wheel_in_contact),
             'body_in_contact': str(reading.body_in_contact), 'tipped_over': str(tipped),
         }

@@ -187,6 +187,14 @@ def test_lockstep_advances_only_on_a_command_with_the_current_stamp(ros, start_b
     rover.answer(held)
     assert spin_until(executor, lambda: rover.last_stamp() > held, 0.3)
     assert rover.last_stamp() == held + PERIOD
+    # A second, different answer to the step just taken changes nothing but is reported.
+    rover.schedule = lambda k: [command_message(wheel_rate=7.0)]
+    rover.answer(held)
+    spin_until(executor, lambda: False, 0.2)
+    assert rover.last_stamp() == held + PERIOD
+    assert spin_until(executor, lambda: any(
+        kv.key == 'differing_duplicate_commands' and int(kv.value) == 1
+        for d in rover.diagnostics for kv in d.status[0].values), 3.0)
     executor.remove_node(rover)
     rover.destroy_node()
 
