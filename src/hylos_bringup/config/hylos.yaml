@@ -49,8 +49,11 @@ state_estimator:
 posture_controller:
   ros__parameters:
     mode: nominal                     # nominal | slope | commanded | off
-    gains: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # K_pi (1/s): roll pitch z_g e_fl..e_rr
-    rate_limits: [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
+    # K_pi (1/s): roll pitch z_g e_fl..e_rr. Roll and pitch at 10/s (bringup, measured
+    # on `asymmetric`: 2/s left 1.6 deg of lag error on the ramps, 10/s 0.4 deg; at
+    # 0.25 m/s 5.7 deg and 1.1 deg); K dt = 0.1 at 100 Hz keeps the loop well damped.
+    gains: [10.0, 10.0, 3.0, 2.0, 2.0, 2.0, 2.0]
+    rate_limits: [0.6, 0.6, 0.1, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
     slope_threshold: 0.005            # rad of slope-angle change before pi_s is recomputed
     # z_g (m) and half_wheelbase (m, e_n / 2) of the nominal and slope postures default to
     # the nominal leg configuration above (0.26, 0.31); set them here to change them.
