@@ -30,7 +30,7 @@ def measure(executables, cycles: int, rate: float, log_dir: Path) -> np.ndarray:
     """Latencies (s) of ``cycles`` lock-step cycles after a warm-up."""
     with ProbeRig(executables, log_dir, record=False) as rig:
         if not rig.wait_for_graph(
-                subscribers={'joint_states': 2, 'imu': 1, 'contact_forces/rr': 1,
+                subscribers={'joint_states': 2, 'imu': 1, 'contact_forces/rr': 2,
                              'posture': 2, 'posture_rate': 1, 'contact_plane': 2},
                 publishers={'joint_commands': 1, 'posture_rate': 1}):
             raise RuntimeError('the nodes did not come up:\n' + rig.log_tails())

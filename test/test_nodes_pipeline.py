@@ -36,9 +36,9 @@ NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
 def rig(tmp_path_factory):
     with ProbeRig(NODES, tmp_path_factory.mktemp('pipeline')) as rig:
         assert rig.wait_for_graph(
-            subscribers={'joint_states': 2, 'imu': 1, 'contact_forces/fl': 1, 'cmd_vel': 1,
+            subscribers={'joint_states': 2, 'imu': 1, 'contact_forces/fl': 2, 'cmd_vel': 1,
                          'posture_setpoint': 1, 'posture': 3, 'posture_rate': 2,
-                         'stability_margin': 2, 'contact_plane': 3},
+                         'stability_margin': 1, 'contact_plane': 3},
             publishers={'joint_commands': 1, 'posture': 1, 'posture_rate': 1, 'odom': 1}), \
             rig.log_tails()
         # Stamp time starts on the wall clock and then advances 10 ms a step, whatever the

@@ -21,7 +21,7 @@ R = GEOMETRY.wheel_radius
 ESTIMATE = direct_kinematics(GEOMETRY, 0.0, 0.0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal)
 MS = 1_000_000
 GRAPH = dict(subscribers={'posture_rate': 1, 'posture': 1, 'joint_states': 1,
-                          'contact_plane': 1, 'stability_margin': 1, 'cmd_vel': 1},
+                          'contact_plane': 1, 'contact_forces/rr': 1, 'cmd_vel': 1},
              publishers={'joint_commands': 1})
 
 
@@ -30,7 +30,6 @@ def feed(rig, stamp, pi_dot=None, rate=True):
     False (the posture controller has died)."""
     probe = rig.probe
     probe.sensors(stamp)
-    probe.stability(stamp, probe.sent['forces'] @ ESTIMATE.plane_normal)
     posture = JointState(name=list(POSTURE_NAMES), position=ESTIMATE.posture.tolist())
     set_stamp(posture.header.stamp, stamp)
     probe.posture_pub.publish(posture)

@@ -138,11 +138,8 @@ def publish_inputs(probe, stamp, pi_dot=None, order=('sensors', 'posture', 'plan
         msg.velocity = [float(v) for v in (np.zeros(7) if pi_dot is None else pi_dot)]
         probe.rate_pub.publish(msg)
 
-    def sensors():
-        probe.sensors(stamp, gamma=gamma)
-        probe.stability(stamp, probe.sent['forces'] @ NORMAL)
-
-    actions = {'sensors': sensors, 'posture': posture, 'plane': plane, 'rate': rate}
+    actions = {'sensors': lambda: probe.sensors(stamp, gamma=gamma), 'posture': posture,
+               'plane': plane, 'rate': rate}
     for name in order:
         actions[name]()
 

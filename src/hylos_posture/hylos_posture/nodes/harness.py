@@ -52,7 +52,6 @@ class RobotProbe:
         self.rate_pub = node.create_publisher(JointState, 'posture_rate', QOS)
         self.plane_pub = node.create_publisher(PoseStamped, 'contact_plane', QOS)
         self.odom_pub = node.create_publisher(Odometry, 'odom', QOS)
-        self.stability_pub = node.create_publisher(JointState, 'stability_margin', QOS)
         self.commands = {}
         self.latest = {}
         self.history = {}
@@ -140,14 +139,6 @@ class RobotProbe:
         configuration = Configuration(roll=roll, pitch=pitch, alpha=alpha, beta=beta,
                                       gamma=gamma, normals=normals)
         return np.asarray(contact_forces(self.geometry, configuration).forces_base, float)
-
-    def stability(self, stamp: int, normal_forces) -> None:
-        """What the estimator tells the solver about the loads: ``stability_margin``."""
-        msg = JointState()
-        set_stamp(msg.header.stamp, stamp)
-        msg.name = [f'normal_force_{leg}' for leg in LEGS]
-        msg.position = [float(v) for v in normal_forces]
-        self.stability_pub.publish(msg)
 
     def cmd_vel(self, stamp: int, vx=0.0, vy=0.0, yaw_rate=0.0) -> None:
         msg = TwistStamped()

@@ -2,8 +2,8 @@
 with the contact-force correction s_n = K_f (f_n - f_0) (eq. 37).
 
 On each ``posture_rate`` stamped t_k, joined with the ``posture``, ``joint_states``,
-``contact_plane`` (and, when K_f > 0, the estimator's ``stability_margin`` with the normal
-forces f_n) of the same stamp, it
+``contact_plane`` (and, when K_f > 0, the four ``contact_forces/*``, projected on the plane
+normal) of the same stamp, it
 builds xi_dot from pi_dot and the newest ``cmd_vel`` stamped strictly before t_k (one step
 of delay, so the result never depends on which branch of the pipeline arrived first),
 solves the model with the measured steering fed back, and publishes ``joint_commands``
@@ -14,7 +14,8 @@ stale posture_rate or sensors stop everything (zero rates, steering held).
 from dataclasses import dataclass
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -44,6 +45,7 @@ from hylos_posture.nodes.common import (
 NAN = float('nan')
 # rad (and unit-normal components): f_0 changes by well under 1 % within this.
 F0_REUSE_TOLERANCE = 2e-3
+SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
 # Columns of joint_commands (JOINT_NAMES order) that carry a velocity / a position.
 _VELOCITY_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if not n.endswith('steer')])
 _STEER_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if n.endswith('steer')])
@@ -157,8 +159,7 @@ class InverseVelocitySolver(SuiteNode):
         self._joint_states = StampedBuffer()
         self._postures = StampedBuffer()
         self._planes = StampedBuffer()
-        self._force_index = JointIndex([f'normal_force_{leg}' for leg in LEGS])
-        self._normal_forces = StampedBuffer()
+        self._forces = [StampedBuffer() for _ in LEGS]
         self._cmd_vel = StampedBuffer()
         self._pending = {}
         self._last_solved = None        # stamp (ns) of the last posture_rate answered
@@ -184,7 +185,9 @@ class InverseVelocitySolver(SuiteNode):
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS)
         self.create_subscription(PoseStamped, 'contact_plane', self._on_plane, QOS)
         self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_vel, QOS)
-        self.create_subscription(JointState, 'stability_margin', self._on_stability, QOS)
+        for i, leg in enumerate(LEGS):
+            self.create_subscription(WrenchStamped, f'contact_forces/{leg}',
+                                     lambda msg, i=i: self._on_force(i, msg), QOS)
         self._watchdog = self.create_timer(self._watchdog_period, self._check_sensors)
         self.diagnostics.values['solved'] = 0
 
@@ -256,16 +259,14 @@ class InverseVelocitySolver(SuiteNode):
         if self._pending:
             self._process()
 
-    def _on_stability(self, msg: JointState) -> None:
-        """The estimator's normal forces f_n (the contact forces projected on the plane
-        normal it estimated for the same stamp)."""
-        try:
-            forces, _ = self._force_index.read(msg, need_velocity=False)
-        except ValueError as error:
-            self.diagnostics.reject('bad_stability_margin', str(error))
+    def _on_force(self, leg: int, msg: WrenchStamped) -> None:
+        f = msg.wrench.force
+        force = np.array([f.x, f.y, f.z])
+        if not np.isfinite(force).all():
+            self.diagnostics.reject('bad_contact_force', f'{LEGS[leg]}: non-finite')
             return
-        if not self._normal_forces.add(stamp_ns(msg.header.stamp), forces):
-            self.diagnostics.reject('out_of_order', 'stability_margin stamp')
+        if not self._forces[leg].add(stamp_ns(msg.header.stamp), force):
+            self.diagnostics.reject('out_of_order', f'contact_forces/{LEGS[leg]} stamp')
             return
         if self._pending and self.core.contact_force_gain > 0.0:
             self._process()
@@ -315,9 +316,12 @@ class InverseVelocitySolver(SuiteNode):
             normal = self._planes.find(stamp)
             if joints is None or posture is None or normal is None:
                 continue
-            forces = self._normal_forces.find(stamp) if use_forces else None
-            if use_forces and forces is None:
-                continue
+            forces = None
+            if use_forces:
+                found = [buffer.find(stamp) for buffer in self._forces]
+                if any(force is None for force in found):
+                    continue
+                forces = np.array(found) @ normal   # f_n along the plane normal
             stamp_msg, rate = self._pending.pop(stamp)
             for older in [s for s in self._pending if s < stamp]:
                 del self._pending[older]
@@ -403,6 +407,8 @@ class InverseVelocitySolver(SuiteNode):
         if self._newest_sensor is not None:
             set_stamp(stamp, max(self._newest_sensor, stamp_ns(stamp)))
         self._stop('shutdown', stamp)
+        # The node is destroyed right after: let the reliable readers have the stop first.
+        self.command_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
 
 
 def main(args=None):

@@ -3,8 +3,8 @@ kinematic odometry and stability margin (sec. 4.3-4.4, DESIGN.md sections 3-5).
 
 On each ``joint_states`` stamped t_k, paired with the ``imu`` and the four
 ``contact_forces/*`` of the same stamp, it publishes, all stamped t_k and in this order:
-``contact_plane``, ``posture`` (pi and a filtered pi_dot), ``stability_margin`` (named
-values, see STABILITY_NAMES: the solver takes its normal forces from there) and ``odom``.
+``contact_plane``, ``posture`` (pi and a filtered pi_dot), then, once the executor is
+idle, ``stability_margin`` (named values, see STABILITY_NAMES) and ``odom``.
 """
 
 from dataclasses import dataclass
@@ -60,7 +60,6 @@ class PostureOutput:
 
     estimate: PostureEstimate
     posture_rate: np.ndarray       # (7,) filtered d pi / dt
-    margin: float                  # force-angle stability margin (rad)
     in_contact: np.ndarray         # (4,) bool
     normal_forces: np.ndarray      # (4,) N along the contact normal, 0 without sensors
 
@@ -77,6 +76,8 @@ class OdometryOutput:
 @dataclass(frozen=True)
 class EstimatorOutput(PostureOutput, OdometryOutput):
     """Everything the estimator knows at one stamp."""
+
+    margin: float = 0.0            # force-angle stability margin (rad)
 
 
 class StateEstimatorCore:
@@ -112,7 +113,8 @@ class StateEstimatorCore:
         """Both steps at once: see :meth:`posture` and :meth:`odometry`."""
         posture = self.posture(stamp, joint_position, roll, pitch, forces)
         odometry = self.odometry(posture.estimate, joint_position, joint_velocity, gyro)
-        return EstimatorOutput(**vars(posture), **vars(odometry))
+        return EstimatorOutput(**vars(posture), **vars(odometry),
+                               margin=self.margin(posture, joint_position))
 
     def posture(self, stamp: int, joint_position: np.ndarray, roll: float, pitch: float,
                 forces: np.ndarray | None = None) -> PostureOutput:
@@ -137,9 +139,7 @@ class StateEstimatorCore:
         else:
             normal_forces = np.einsum('ij,ij->i', forces, estimate.normals)
             in_contact = normal_forces > self.contact_threshold
-        margin = self._margin(roll, pitch, alpha, beta, estimate.contact_points, in_contact)
-        return PostureOutput(estimate, self._posture_rate.copy(), margin, in_contact,
-                             normal_forces)
+        return PostureOutput(estimate, self._posture_rate.copy(), in_contact, normal_forces)
 
     def odometry(self, estimate: PostureEstimate, joint_position: np.ndarray,
                  joint_velocity: np.ndarray, gyro: np.ndarray) -> OdometryOutput:
@@ -167,15 +167,17 @@ class StateEstimatorCore:
                               rotation_matrix(roll, pitch).T @ x_dot[:3],
                               np.asarray(gyro, dtype=float), float(residual))
 
-    def _margin(self, roll, pitch, alpha, beta, contact_points, in_contact) -> float:
+    def margin(self, out: PostureOutput, joint_position: np.ndarray) -> float:
         """Force-angle margin (Papadopoulos and Rey 2000) of gravity on the whole-robot COM
         over the polygon of the wheels in contact; 0 with fewer than three."""
-        if np.count_nonzero(in_contact) < 3:
+        if np.count_nonzero(out.in_contact) < 3:
             return 0.0
-        com = centre_of_mass(self.geometry, alpha, beta)
+        legs = joint_position.reshape(4, 4)
+        roll, pitch = float(out.estimate.posture[0]), float(out.estimate.posture[1])
+        com = centre_of_mass(self.geometry, legs[:, 0], legs[:, 1])
         weight = rotation_matrix(roll, pitch).T @ np.array(
             [0.0, 0.0, -self.geometry.total_mass * GRAVITY])
-        result = force_angle_margin(contact_points[in_contact], com, weight)
+        result = force_angle_margin(out.estimate.contact_points[out.in_contact], com, weight)
         return float(result.margin_rad)
 
 
@@ -332,13 +334,20 @@ class StateEstimator(SuiteNode):
         writer.position[:] = estimate.posture
         writer.velocity[:] = out.posture_rate
         self.posture_pub.publish(writer.stamped(stamp_msg))
-        self._publish_stability(stamp_msg, out)
-        self._update_diagnostics(out)
-        self.defer(lambda: self._odometry(stamp_msg, estimate, position, velocity, gyro))
+        # The stability margin and odometry feed only users and the trajectory controller
+        # (one step later): they wait until the executor is idle.
+        self.defer(lambda: self._monitor(stamp_msg, out, position, velocity, gyro))
 
-    def _odometry(self, stamp_msg, estimate, position, velocity, gyro) -> None:
+    def _monitor(self, stamp_msg, out: PostureOutput, position, velocity, gyro) -> None:
         try:
-            odometry = self.core.odometry(estimate, position, velocity, gyro)
+            margin = self.core.margin(out, position)
+        except ValueError as error:
+            self.diagnostics.reject('margin_failed', str(error))
+            margin = 0.0
+        self._publish_stability(stamp_msg, out, margin)
+        self._update_diagnostics(out, margin)
+        try:
+            odometry = self.core.odometry(out.estimate, position, velocity, gyro)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.diagnostics.reject('odometry_failed', str(error))
             return
@@ -374,24 +383,24 @@ class StateEstimator(SuiteNode):
         ang.x, ang.y, ang.z = (float(v) for v in out.angular_velocity)
         self.odom_pub.publish(odom)
 
-    def _publish_stability(self, stamp_msg, out: PostureOutput) -> None:
+    def _publish_stability(self, stamp_msg, out: PostureOutput, margin: float) -> None:
         estimate = out.estimate
         eta, theta = float(estimate.eta_s), float(estimate.theta_s)
-        values = np.concatenate(([out.margin, eta, theta, longitudinal_slope(eta, theta)],
+        values = np.concatenate(([margin, eta, theta, longitudinal_slope(eta, theta)],
                                  out.in_contact.astype(float), out.normal_forces))
         writer = self._stability_writer
         writer.position[:] = np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0)
         self.stability_pub.publish(writer.stamped(stamp_msg))
 
-    def _update_diagnostics(self, out: PostureOutput) -> None:
+    def _update_diagnostics(self, out: PostureOutput, margin: float) -> None:
         diagnostics = self.diagnostics
         diagnostics.values['processed'] += 1
-        diagnostics.values['force_angle_margin'] = f'{out.margin:.3f}'
+        diagnostics.values['force_angle_margin'] = f'{margin:.3f}'
         lifted = [leg for leg, c in zip(LEGS, out.in_contact, strict=True) if not c]
         diagnostics.condition('contact', WARN if lifted else None,
                               f'wheels out of contact: {", ".join(lifted)}')
-        diagnostics.condition('margin', ERROR if out.margin <= 0.0 else None,
-                              f'tipping: force-angle margin {out.margin:.3f} rad')
+        diagnostics.condition('margin', ERROR if margin <= 0.0 else None,
+                              f'tipping: force-angle margin {margin:.3f} rad')
 
 
 def main(args=None):
