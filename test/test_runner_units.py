@@ -215,6 +215,33 @@ def test_read_run_joins_topics_and_finds_non_finite_values(tmp_path):
     assert analysis.read_run(path)[1]['non_finite_messages'] == {'/joint_commands': 1}
 
 
+def test_unstamped_wheel_slip_joins_by_the_bridges_send_order(tmp_path):
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+    path = tmp_path / 'bag_0.mcap'
+    with BagWriter(path) as bag:
+        for topic, kind in (('/clock', 'rosgraph_msgs/msg/Clock'),
+                            ('/ground_truth/odom', 'nav_msgs/msg/Odometry'),
+                            ('/ground_truth/wheel_slip', 'std_msgs/msg/Float64MultiArray')):
+            bag.add_channel(topic, kind)
+        for k in range(5):
+            t, sent = 0.01 * k, 1_000_000 * k
+            clock = Clock()
+            clock.clock.nanosec = int(round(t * 1e9))
+            slip = Float64MultiArray(data=[0.1 * k] * 4)
+            # delivered out of order at k = 2: the slip before its step's clock
+            order = [('/ground_truth/wheel_slip', slip, sent + 2), ('/clock', clock, sent)] \
+                if k == 2 else [('/clock', clock, sent), ('/ground_truth/wheel_slip', slip,
+                                                            sent + 2)]
+            for topic, msg, sent_ns in order:
+                log = int(round((t if topic == '/clock' or k != 2 else t - 0.01) * 1e9))
+                bag.write(topic, serialize_message(msg), log, publish_time_ns=sent_ns)
+            bag.write('/ground_truth/odom', serialize_message(_odom(t, 0.0, 0.0)),
+                      int(round(t * 1e9)), publish_time_ns=sent + 1)
+    columns, _ = analysis.read_run(path)
+    assert np.allclose(columns['slip_fl'], [0.0, 0.1, 0.2, 0.3, 0.4])
+
+
 def test_summary_plots_and_timeseries_from_a_synthetic_run(tmp_path):
     path = tmp_path / 'bag_0.mcap'
     _write_bag(path, steps=50)

@@ -102,7 +102,8 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
     prefix = namespace.rstrip('/') + '/' if namespace else '/'
     series = defaultdict(_Series)
     counts, nan_topics = defaultdict(int), defaultdict(int)
-    for topic, _, log_ns, msg in read_bag(bag_path):
+    clock_sent, clock_sim, slips = [], [], []
+    for topic, _, _, msg, sent_ns in read_bag(bag_path):
         counts[topic] += 1
         name = topic[len(prefix):] if topic.startswith(prefix) else topic
         if name == 'joint_commands':
@@ -131,11 +132,14 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
         elif name.startswith('contact_forces/') and name.split('/')[-1] in LEGS:
             f = msg.wrench.force
             series[f'force_{name.split("/")[-1]}'].add(_stamp(msg.header), (f.x, f.y, f.z))
+        elif name == 'clock':
+            clock_sent.append(sent_ns)
+            clock_sim.append(msg.clock.sec + 1e-9 * msg.clock.nanosec)
         elif name == 'ground_truth/wheel_slip':
-            # Float64MultiArray has no stamp: the bridge publishes it after the clock of
-            # its step, so the bag's log time (sim time) is that step.
-            series['slip'].add(_stamp(msg.header) if hasattr(msg, 'header') else log_ns * 1e-9,
-                               _slip_values(msg))
+            if hasattr(msg, 'header'):
+                series['slip'].add(_stamp(msg.header), _slip_values(msg))
+            else:
+                slips.append((sent_ns, _slip_values(msg)))
         elif name == 'posture':
             index = {n: k for k, n in enumerate(msg.name)}
             series['posture'].add(_stamp(msg.header), [
@@ -143,6 +147,14 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
         elif name == 'cmd_vel':
             tw = msg.twist
             series['cmd_vel'].add(_stamp(msg.header), (tw.linear.x, tw.linear.y, tw.angular.z))
+    # A Float64MultiArray has no stamp: the bridge publishes it after the clock of its
+    # step, so it belongs to the last clock the bridge sent before it (send times of one
+    # publisher are exact; delivery order across topics is not).
+    order = np.argsort(clock_sent, kind='stable')
+    sent, sim = np.asarray(clock_sent)[order], np.asarray(clock_sim)[order]
+    for sent_ns, values in slips:
+        k = int(np.searchsorted(sent, sent_ns, side='right')) - 1
+        series['slip'].add(float(sim[k]) if k >= 0 else 0.0, values)
     if not series['gt'].t:
         raise ValueError(f'{bag_path}: no ground_truth/odom messages')
     base_t = np.unique(np.asarray(series['gt'].t))

@@ -3,7 +3,8 @@
 The writer stores messages exactly as they travelled (CDR bytes from raw subscriptions),
 with the ``ros2`` profile: schema encoding ``ros2msg`` with the complete definition,
 message encoding ``cdr`` and the ``offered_qos_profiles`` channel metadata rosbag2 reads.
-Log and publish times are simulated time in nanoseconds, so the bag replays the run.
+Log times are simulated time in nanoseconds, so the bag replays the run; publish times
+are the publishers' send times.
 """
 
 from collections.abc import Iterable, Iterator
@@ -74,11 +75,14 @@ class BagWriter:
         self.topics[topic] = (type_name, transient_local)
         return self._channels[topic]
 
-    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        """Write one message of a topic registered with :meth:`add_channel`."""
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Write one message of a topic registered with :meth:`add_channel`; the publish
+        time defaults to the log time."""
         self._sequence[topic] += 1
+        publish = int(log_time_ns if publish_time_ns is None else publish_time_ns)
         self._writer.add_message(channel_id=self._channels[topic], log_time=int(log_time_ns),
-                                 data=bytes(data), publish_time=int(log_time_ns),
+                                 data=bytes(data), publish_time=publish,
                                  sequence=self._sequence[topic])
         self.message_count += 1
         if self.first_ns is None:
@@ -124,8 +128,9 @@ def write_metadata(bag: BagWriter) -> Path:
 
 
 def read_bag(path: str | Path, topics: Iterable[str] | None = None
-             ) -> Iterator[tuple[str, str, int, object]]:
-    """(topic, type name, log time ns, deserialized message) in log-time order."""
+             ) -> Iterator[tuple[str, str, int, object, int]]:
+    """(topic, type name, log time ns, deserialized message, publish time ns) in log-time
+    order."""
     from rclpy.serialization import deserialize_message
     wanted = None if topics is None else set(topics)
     classes = {}
@@ -136,7 +141,8 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None
             if schema.name not in classes:
                 classes[schema.name] = message_class(schema.name)
             yield (channel.topic, schema.name, message.log_time,
-                   deserialize_message(message.data, classes[schema.name]))
+                   deserialize_message(message.data, classes[schema.name]),
+                   message.publish_time)
 
 
 def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:

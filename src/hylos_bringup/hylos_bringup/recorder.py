@@ -1,7 +1,10 @@
 """Record every topic of a ROS graph to an MCAP bag, as ``ros2 bag record -a`` would.
 
 Raw subscriptions hand over the serialized CDR bytes, which go to the bag untouched; only
-``clock`` is deserialized, to stamp the bag in simulated time and drive the run. Topics
+``clock`` is deserialized, to stamp the bag in simulated time and drive the run. The log
+time is the simulated time of the last ``clock`` received; the publish time is the
+publisher's send time (as rosbag2 records it), which orders the messages of one publisher
+exactly, whatever the order they were delivered in. Topics
 appear while the run starts, so the graph is polled and new topics are subscribed.
 """
 
@@ -58,8 +61,14 @@ class TopicRecorder:
         is_clock = name.rsplit('/', 1)[-1] == 'clock' and type_name.endswith('Clock')
         self.counts[name] = 0
         self._subscriptions[name] = self.node.create_subscription(
-            cls, name, lambda data, n=name, c=is_clock: self._record(n, data, c), qos, raw=True)
+            cls, name, self._recorder_of(name, is_clock), qos, raw=True)
         return True
+
+    def _recorder_of(self, name: str, is_clock: bool):
+        # Two arguments: rclpy then passes the message info with the publisher's send time.
+        def record(data: bytes, info) -> None:
+            self._record(name, data, is_clock, info.get('source_timestamp', 0))
+        return record
 
     def discover(self) -> list[str]:
         """Subscribe to every topic of the graph not yet recorded; returns the new ones."""
@@ -69,11 +78,11 @@ class TopicRecorder:
                 added.append(name)
         return added
 
-    def _record(self, name: str, data: bytes, is_clock: bool) -> None:
+    def _record(self, name: str, data: bytes, is_clock: bool, sent_ns: int) -> None:
         if is_clock:
             clock = deserialize_message(data, Clock).clock
             self.now_ns = max(self.now_ns, clock.sec * 1_000_000_000 + clock.nanosec)
-        self.bag.write(name, data, self.now_ns)
+        self.bag.write(name, data, self.now_ns, publish_time_ns=sent_ns)
         self.counts[name] += 1
         if is_clock and self.on_clock is not None:
             self.on_clock(self.now_ns)
