@@ -10,7 +10,8 @@ import time
 
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import JOINT_NAMES, load_default_geometry
+import yaml
+from hylos_posture.model.geometry import JOINT_NAMES, default_config_path, load_default_geometry
 from hylos_posture.model.inverse_velocity import joint_rates_from_u
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.posture import (
@@ -30,6 +31,8 @@ pytestmark = pytest.mark.topic
 GEOMETRY = load_default_geometry()
 R = GEOMETRY.wheel_radius
 NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
+with open(default_config_path(), encoding='utf-8') as _stream:
+    CONTROLLER = yaml.safe_load(_stream)['posture_controller']['ros__parameters']
 
 
 @pytest.fixture(scope='module')
@@ -123,7 +126,8 @@ def test_roll_command_steers_and_does_not_slip_once_fed_back(rig, nominal_mode):
     steps = run(rig, 6, feed_back_steering=True)
     stamp, u, gamma, measured = steps[-1]
     rate = np.asarray(received(rig, 'posture_rate', stamp).velocity)
-    assert rate[0] == pytest.approx(0.1, rel=1e-6)   # K = 2 1/s times 0.05 rad
+    gains, limits = CONTROLLER['gains'], CONTROLLER['rate_limits']
+    assert rate[0] == pytest.approx(min(gains[0] * 0.05, limits[0]), rel=1e-6)   # eq. 36
     assert np.max(np.abs(gamma)) > 1.0
     assert np.max(np.abs(u.reshape(4, 3)[:, :2])) > 1e-3
     normal = direct_kinematics(GEOMETRY, 0, 0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal,
