@@ -132,7 +132,8 @@ class SimBridge(Node):
         self.mode = p['mode']
         self.geometry = p['geometry']
         self.world = HylosWorld(self.geometry, p['terrain'], p['physics_rate'], p['friction'],
-                                p['noise'], p['seed'], gui=p['gui'], cfm=p['physics_cfm'])
+                                p['noise'], p['seed'], gui=p['gui'], cfm=p['physics_cfm'],
+                                control_rate=p['control_rate'])
         self.world.spawn(p['start_x'], p['start_y'], p['start_yaw'])
         self.substeps = int(round(p['physics_rate'] / p['control_rate']))
         self.period_ns = int(round(NANO / p['control_rate']))

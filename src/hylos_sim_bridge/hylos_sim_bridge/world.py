@@ -10,6 +10,7 @@ import math
 import os
 import sys
 import tempfile
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +88,10 @@ class Readings:
     reading. ``contact_force`` is the force the ground applies on each
     wheel (sum over its contact points of the normal and both friction forces) in
     base_link, ``contact_torque`` its moment about the wheel centre, in base_link.
+    Everything that samples the contact (forces, torques, ``wheel_slip``, the contact
+    flags) covers the physics steps of the last control period: forces, torques and slip
+    are their means over those steps, ``wheel_in_contact`` and ``body_in_contact`` are
+    true when the contact existed in any of them.
     """
 
     time: float
@@ -122,18 +127,21 @@ def nominal_wheel_centres(geometry: Geometry, alpha=None, beta=None) -> np.ndarr
     return geometry.hips + reach
 
 
-def _cross(a, b) -> np.ndarray:
-    # np.cross costs tens of microseconds on 3-vectors; this runs per contact point.
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
-def _norm(v) -> float:
-    return math.sqrt(float(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
-
-
 def _matrix(quaternion) -> np.ndarray:
     return np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+
+
+def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross checks and moves axes for tens of microseconds; this runs at every read.
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _rows_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a * b).sum(axis=-1, keepdims=True)
 
 
 class HylosWorld:
@@ -141,16 +149,24 @@ class HylosWorld:
 
     The rover is commanded like the real robot: rates for alpha, beta and the wheels,
     angles for the steering joints (:meth:`set_command`). :meth:`step` advances the
-    physics; :meth:`read` returns the sensors at the current time.
+    physics; :meth:`read` returns the sensors at the current time. The contact is
+    sampled after every physics step and read as the mean over the last
+    round(physics_rate / control_rate) steps (one control period): a single step's
+    contact forces swing by tens of newtons as the solver moves the load of the
+    statically indeterminate stance between the diagonals, and a force loop closed on
+    one-step samples turns that into a limit cycle.
     """
 
     def __init__(self, geometry: Geometry | None = None, terrain: Terrain | None = None,
                  physics_rate: float = 400.0, friction: Friction = Friction(),
                  noise: SensorNoise = SensorNoise(), seed: int = 0,
                  client: BulletClient | None = None, gui: bool = False,
-                 cfm: float = DEFAULT_CFM):
+                 cfm: float = DEFAULT_CFM, control_rate: float = 100.0):
         if not (math.isfinite(physics_rate) and 100.0 <= physics_rate <= 5000.0):
             raise ValueError(f'physics_rate must be in [100, 5000] Hz, got {physics_rate!r}')
+        if not (math.isfinite(control_rate) and 0.0 < control_rate <= physics_rate):
+            raise ValueError(f'control_rate must be in (0, physics_rate], got '
+                             f'{control_rate!r}')
         if not (math.isfinite(cfm) and 0.0 <= cfm <= 0.01):
             raise ValueError(f'cfm must be in [0, 0.01], got {cfm!r}')
         self.geometry = geometry or load_default_geometry()
@@ -177,6 +193,8 @@ class HylosWorld:
                                     globalCFM=cfm)
         self.terrain_id = self._load_terrain(self.terrain)
         self.robot = self._load_robot()
+        # (contact points, wheel link states, base orientation) after each physics step.
+        self._samples = deque(maxlen=max(1, round(self.physics_rate / control_rate)))
         self.steps = 0
         self._command_rates = np.zeros(16)
         self._steer_target = np.zeros(4)
@@ -232,7 +250,10 @@ class HylosWorld:
             raise RuntimeError(f'URDF lacks joints {missing}')
         self.joint_index = [index[name] for name in JOINT_NAMES]
         self.wheel_links = [index[f'{leg}_wheel'] for leg in LEGS]
-        self._wheel_of_link = {link: i for i, link in enumerate(self.wheel_links)}
+        # Leg index of each link, -1 for the platform (link -1, the last entry) and the
+        # legs' other links.
+        self._wheel_of_link = np.full(c.getNumJoints(robot) + 1, -1)
+        self._wheel_of_link[self.wheel_links] = np.arange(4)
         c.changeDynamics(robot, -1, linearDamping=0.0, angularDamping=0.0)
         for link in self.wheel_links:
             c.changeDynamics(robot, link, lateralFriction=self.friction.lateral,
@@ -380,6 +401,11 @@ class HylosWorld:
                                     forces=self._efforts.tolist())
         c.stepSimulation()
         self.steps += 1
+        # Only the raw tuples here (about 12 us); read() reduces the period at once.
+        self._samples.append((c.getContactPoints(bodyA=self.robot, bodyB=self.terrain_id),
+                              c.getLinkStates(self.robot, self.wheel_links,
+                                              computeLinkVelocity=1),
+                              c.getBasePositionAndOrientation(self.robot)[1]))
 
     def step(self, count: int = 1) -> None:
         """Advance the physics by ``count`` steps of 1 / physics_rate."""
@@ -404,8 +430,7 @@ class HylosWorld:
             self._acceleration = (velocity - self._last_velocity) / elapsed
             self._last_velocity, self._last_velocity_step = velocity, self.steps
 
-        forces, torques, in_contact, body_contact, normals = self._contacts(rotation)
-        slip = self._wheel_slip(normals, in_contact)
+        forces, torques, slip, in_contact, body_contact = self._contacts()
 
         roll, pitch, _ = rpy_from_matrix(rotation)
         body_omega = rotation.T @ omega
@@ -434,53 +459,64 @@ class HylosWorld:
             orientation=np.array(orientation), linear_velocity=rotation.T @ velocity,
             angular_velocity=body_omega, wheel_slip=slip)
 
-    def _contacts(self, rotation: np.ndarray):
-        """Per wheel: force of the ground on it and its moment about the wheel centre,
-        both in base_link, contact flags and the force-weighted normal (odom)."""
-        c = self.client
-        points = c.getContactPoints(bodyA=self.robot, bodyB=self.terrain_id)
-        links = c.getLinkStates(self.robot, self.wheel_links)
-        centres = np.array([link[4] for link in links])
-        forces = np.zeros((4, 3))
-        torques = np.zeros((4, 3))
-        normals = np.zeros((4, 3))
-        body_contact = False
-        for point in points:
-            wheel = self._wheel_of_link.get(point[3])
-            if wheel is None:
-                body_contact = True
-                continue
-            # contactNormalOnB points from the ground (B) to the wheel (A): the force on A.
-            normal = np.array(point[7])
-            force = (point[9] * normal + point[10] * np.array(point[11])
-                     + point[12] * np.array(point[13]))
-            forces[wheel] += force
-            torques[wheel] += _cross(np.array(point[5]) - centres[wheel], force)
-            normals[wheel] += max(point[9], 1e-9) * normal
-        norms = np.linalg.norm(normals, axis=1)
-        in_contact = norms > 0.0
-        normals[in_contact] /= norms[in_contact, None]
-        normals[~in_contact] = (0.0, 0.0, 1.0)
-        return forces @ rotation, torques @ rotation, in_contact, body_contact, normals
+    def _contacts(self):
+        """Means over the sampled physics steps, per wheel: force of the ground on it and
+        its moment about the wheel centre, both in base_link, and the slip speed; the
+        contact flags of the wheels and the body (any step)."""
+        samples = self._samples    # never empty: spawn() has stepped
+        count = len(samples)
+        rows = [(j, point[3], point[9], *point[7], point[10], *point[11], point[12],
+                 *point[13], *point[5])
+                for j, (points, _, _) in enumerate(samples) for point in points]
+        table = np.array(rows, dtype=float).reshape(-1, 17)
+        wheel = self._wheel_of_link[table[:, 1].astype(int)]
+        body_contact = bool(np.any(wheel < 0))
+        table, wheel = table[wheel >= 0], wheel[wheel >= 0]
+        group = table[:, 0].astype(int) * 4 + wheel
+        normal_force, normal = table[:, 2:3], table[:, 3:6]
+        # contactNormalOnB points from the ground (B) to the wheel (A): the force on A.
+        force = normal_force * normal + table[:, 6:7] * table[:, 7:10] \
+            + table[:, 10:11] * table[:, 11:14]
+        # Per (step, wheel): link frame position (the wheel centre) and orientation,
+        # linear and angular velocity, in odom.
+        links = np.array([(*link[4], *link[5], *link[6], *link[7])
+                          for _, step_links, _ in samples for link in step_links])
+        moment = _rows_cross(table[:, 14:17] - links[group, 0:3], force)
+        weighted_normal = np.maximum(normal_force, 1e-9) * normal
+        # Sums per (step, wheel), in odom.
+        one_hot = (group[:, None] == np.arange(4 * count)).astype(float)
+        sums = (one_hot.T @ np.hstack((force, moment, weighted_normal))).reshape(count, 4, 9)
+        # Into base_link with the attitude of each step: R^T v.
+        rotations = np.array([pybullet.getMatrixFromQuaternion(quaternion)
+                              for _, _, quaternion in samples]).reshape(count, 3, 3)
+        local = np.einsum('sij,swki->swkj', rotations, sums[..., :6].reshape(count, 4, 2, 3))
+        forces, torques = np.moveaxis(local.mean(axis=0), 1, 0)
+        in_contact = one_hot.any(axis=0).reshape(count, 4).any(axis=0)
+        slip = self._wheel_slip(sums[..., 6:], links).mean(axis=0)
+        return forces, torques, slip, in_contact, body_contact
 
-    def _wheel_slip(self, normals: np.ndarray, in_contact: np.ndarray) -> np.ndarray:
+    def _wheel_slip(self, normals: np.ndarray, links: np.ndarray) -> np.ndarray:
         """Speed of each wheel's material rim point p = c - r m (DESIGN.md section 3,
         m = the contact normal projected on the wheel plane) relative to the ground,
-        tangent to it. A wheel in the air uses the vertical instead of the normal."""
-        links = self.client.getLinkStates(self.robot, self.wheel_links, computeLinkVelocity=1)
-        slip = np.zeros(4)
-        r = self.geometry.wheel_radius
-        for i, link in enumerate(links):
-            spin_axis = _matrix(link[5])[:, 1]
-            n = normals[i]
-            m = n - np.dot(n, spin_axis) * spin_axis
-            norm = _norm(m)
-            if norm < 1e-9:
-                continue
-            offset = -r * m / norm
-            v = np.array(link[6]) + _cross(link[7], offset)
-            slip[i] = _norm(v - np.dot(v, n) * n)
-        return slip
+        tangent to it, (steps, 4), from the force-weighted normals (steps, 4, 3) in odom
+        and the wheel link states of those steps (:meth:`_contacts`). A wheel in the air
+        at a step (normal zero) uses the vertical."""
+        length = np.sqrt(_rows_dot(normals, normals))
+        n = np.where(length > 0.0, normals / np.where(length > 0.0, length, 1.0),
+                     np.array([0.0, 0.0, 1.0]))
+        x, y, z, w = links[:, 3:7].T
+        # Column y of the wheel link's rotation matrix: the spin axis.
+        spin_axis = np.column_stack((2.0 * (x * y - z * w), 1.0 - 2.0 * (x * x + z * z),
+                                     2.0 * (y * z + x * w))).reshape(n.shape)
+        m = n - _rows_dot(n, spin_axis) * spin_axis
+        m_length = np.sqrt(_rows_dot(m, m))
+        upright = m_length > 1e-9
+        offset = -self.geometry.wheel_radius * m / np.where(upright, m_length, 1.0)
+        velocity = links[:, 7:10].reshape(n.shape)
+        omega = links[:, 10:13].reshape(n.shape)
+        v = velocity + _rows_cross(omega, offset)
+        tangent = v - _rows_dot(v, n) * n
+        return np.where(upright, np.sqrt(_rows_dot(tangent, tangent)), 0.0)[..., 0]
 
     def close(self) -> None:
         """Disconnect the physics server (the world cannot be used afterwards)."""

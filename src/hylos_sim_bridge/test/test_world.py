@@ -40,6 +40,59 @@ def test_at_rest_on_flat_ground_the_loads_sum_to_the_weight_and_are_even(flat_wo
     assert reading.position[2] == pytest.approx(0.26, abs=0.002)   # z_g on level ground
 
 
+def _momentum(world) -> np.ndarray:
+    """Linear momentum of the whole robot in odom (every link's mass at its CoM)."""
+    c = world.client
+    links = list(range(c.getNumJoints(world.robot)))
+    total = c.getDynamicsInfo(world.robot, -1)[0] * np.array(c.getBaseVelocity(world.robot)[0])
+    for link, state in zip(links, c.getLinkStates(world.robot, links, computeLinkVelocity=1),
+                           strict=True):
+        total += c.getDynamicsInfo(world.robot, link)[0] * np.array(state[6])
+    return total
+
+
+def test_contact_forces_are_the_ground_impulse_over_the_control_period():
+    # The ground is the only external force besides gravity, so the momentum change of
+    # the robot over a control period is T (m g + F) with F the period's mean contact
+    # force. A reading of the last physics step alone misses this by up to 150-200 N
+    # when the legs and wheels change speed (the solver moves the load between the
+    # diagonals from one step to the next).
+    world = HylosWorld(GEOMETRY, make_terrain('asymmetric'))
+    try:
+        rng = np.random.default_rng(0)
+        substeps = 4
+        period = substeps / world.physics_rate
+        gravity = np.array([0.0, 0.0, -WEIGHT])
+        before = _momentum(world)
+        worst = 0.0
+        for k in range(60):
+            if k % 5 == 0:
+                rates = rng.uniform(-0.6, 0.6, 4)
+                world.set_command(rates, -rates, ZERO, rng.uniform(-5.0, 5.0, 4))
+            world.step(substeps)
+            reading = world.read()
+            after = _momentum(world)
+            ground = _rotation(reading) @ reading.contact_force.sum(axis=0)
+            worst = max(worst, np.linalg.norm((after - before) / period - gravity - ground))
+            before = after
+        # (The rest is the platform turning within the period: each step's force is
+        # turned into base_link with that step's attitude, the check turns back with the
+        # last one.)
+        assert worst < 0.01 * WEIGHT, worst
+    finally:
+        world.close()
+
+
+def test_at_rest_the_contact_forces_are_steady_and_carry_the_weight(flat_world):
+    loads = []
+    for _ in range(100):
+        flat_world.step(4)
+        loads.append(flat_world.read().contact_force[:, 2])
+    loads = np.array(loads)
+    assert np.all(np.abs(np.diff(loads, axis=0)) < 2.0)
+    assert loads.sum(axis=1).mean() == pytest.approx(WEIGHT, rel=0.01)
+
+
 def test_at_rest_on_a_slope_friction_holds_the_weight_in_base_link():
     world = HylosWorld(GEOMETRY, make_terrain('slope', {'angle': 0.25, 'direction': 0.6}))
     try:
