@@ -70,6 +70,7 @@ trajectory_controller:
 inverse_velocity_solver:
   ros__parameters:
     cmd_vel_timeout: 0.5              # s; older cmd_vel: horizontal motion stops
+    cmd_vel_wait: 0.5                 # wall s, longest wait for the previous step's cmd_vel
     posture_rate_timeout: 0.1         # s behind the newest joint_states: full stop
     sensor_timeout: 0.1               # s of node clock without joint_states: full stop
     watchdog_period: 0.01             # s, sensor time-out check

@@ -2,15 +2,24 @@
 cmd_vel selection, time-outs and rejections (in-process, a fresh Context per test)."""
 
 import math
+import time
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 import rclpy
-from hylos_posture.model.geometry import JOINT_NAMES, POSTURE_NAMES, load_default_geometry
+from geometry_msgs.msg import WrenchStamped
+from hylos_posture.model.geometry import (
+    JOINT_NAMES,
+    LEGS,
+    POSTURE_NAMES,
+    load_default_geometry,
+)
 from hylos_posture.model.inverse_velocity import joint_rates_from_u
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.posture import direct_kinematics
 from hylos_posture.model.state_velocity import state_velocity
+from hylos_posture.model.statics import contact_forces
 from hylos_posture.model.velocity import slip_velocity
 from hylos_posture.nodes.common import plane_quaternion, set_stamp
 from hylos_posture.nodes.harness import RobotProbe, command_arrays, spin_until
@@ -89,31 +98,43 @@ def test_contact_force_correction_moves_the_overloaded_wheel_out_of_the_ground()
     assert np.all(core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), forces).u == 0.0)
 
 
-@pytest.fixture
-def rig():
-    """A solver node and a probe publishing its inputs, in one fresh Context."""
+@contextmanager
+def solver_rig(*parameters):
+    """A solver node (``parameters`` on top of its defaults) and a probe publishing its
+    inputs, in one fresh Context."""
     ctx = Context()
     rclpy.init(context=ctx)
     node = InverseVelocitySolver(context=ctx, parameter_overrides=[
-        Parameter('use_sim_time', value=True)])
+        Parameter('use_sim_time', value=True), *parameters])
     probe_node = rclpy.create_node('probe', context=ctx)
     probe = RobotProbe(probe_node, GEOMETRY)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     executor.add_node(probe_node)
-    topics = ('posture', 'posture_rate', 'contact_plane', 'joint_states', 'cmd_vel')
-    assert spin_until(executor, lambda: all(
-        probe_node.count_subscribers(t) > 0 for t in topics)
-        and probe_node.count_publishers('joint_commands') > 0, 5.0)
-    yield node, probe, executor
-    executor.shutdown()
-    node.destroy_node()
-    probe_node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
+    topics = ('posture', 'posture_rate', 'contact_plane', 'joint_states', 'cmd_vel',
+              *(f'contact_forces/{leg}' for leg in LEGS))
+    try:
+        assert spin_until(executor, lambda: all(
+            probe_node.count_subscribers(t) > 0 for t in topics)
+            and probe_node.count_publishers('joint_commands') > 0, 5.0)
+        yield node, probe, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe_node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def rig():
+    with solver_rig() as parts:
+        yield parts
 
 
 def publish_inputs(probe, stamp, pi_dot=None, order=('sensors', 'posture', 'plane', 'rate'),
-                   gamma=None):
+                   gamma=None, forces=None):
+    """The solver's inputs of one stamp in the given order; 'sensors' is every sensor
+    (forces first), 'joints' and 'forces' are joint_states and the contact forces alone."""
     def posture():
         msg = JointState()
         set_stamp(msg.header.stamp, stamp)
@@ -138,7 +159,28 @@ def publish_inputs(probe, stamp, pi_dot=None, order=('sensors', 'posture', 'plan
         msg.velocity = [float(v) for v in (np.zeros(7) if pi_dot is None else pi_dot)]
         probe.rate_pub.publish(msg)
 
-    actions = {'sensors': lambda: probe.sensors(stamp, gamma=gamma), 'posture': posture,
+    def joints():
+        msg = JointState()
+        set_stamp(msg.header.stamp, stamp)
+        msg.name = list(JOINT_NAMES)
+        legs = np.column_stack((GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal,
+                                np.zeros(4) if gamma is None else gamma, np.zeros(4)))
+        msg.position = [float(v) for v in legs.reshape(16)]
+        msg.velocity = [0.0] * 16
+        probe.joint_pub.publish(msg)
+
+    def contact_forces():
+        values = probe.static_forces(0.0, 0.0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal,
+                                     np.zeros(4)) if forces is None else forces
+        for pub, force in zip(probe.force_pubs, values, strict=True):
+            msg = WrenchStamped()
+            set_stamp(msg.header.stamp, stamp)
+            msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v)
+                                                                          for v in force)
+            pub.publish(msg)
+
+    actions = {'sensors': lambda: probe.sensors(stamp, gamma=gamma, forces=forces),
+               'joints': joints, 'forces': contact_forces, 'posture': posture,
                'plane': plane, 'rate': rate}
     for name in order:
         actions[name]()
@@ -166,6 +208,107 @@ def test_node_result_does_not_depend_on_arrival_order(rig):
     assert np.all(np.isnan(first[2][[i for i, n in enumerate(JOINT_NAMES)
                                      if not n.endswith('steer')]]))
     assert np.all(np.isnan(first[3][2::4]))
+
+
+# A lock-step run: stamps t_k, a roll rate (steering and leg motion), loads off f_0 on every
+# mode, and the trajectory controller's cmd_vel of t_k (answered on odom t_k).
+RUN_STAMPS = [10 * MS, 20 * MS, 30 * MS, 40 * MS, 50 * MS]
+RUN_PI_DOT = np.array([0.05, 0.02, 0.01, 0, 0, 0, 0])
+
+
+def run_forces(k):
+    base = np.asarray(contact_forces(GEOMETRY, nominal()).forces_base, float)
+    return base + np.outer([3.0 + k, -1.0, -2.0 * k, 4.0 - k], [0.1, 0.0, 1.0])
+
+
+def run_cmd_vel(probe, k):
+    probe.cmd_vel(RUN_STAMPS[k], 0.02 * (k + 1), -0.01 * k, 0.03 * k)
+
+
+def run_in_order(node, probe, executor):
+    """Every input of t_k (forces included) before posture_rate, the previous step's
+    cmd_vel stored before t_k starts: what an idle machine delivers."""
+    out = []
+    for k, stamp in enumerate(RUN_STAMPS):
+        if k:
+            run_cmd_vel(probe, k - 1)
+            previous = RUN_STAMPS[k - 1]
+            assert spin_until(executor, lambda s=previous: node._cmd_vel.newest_stamp == s,
+                              5.0)
+        publish_inputs(probe, stamp, RUN_PI_DOT, forces=run_forces(k))
+        out.append(answer(probe, executor, stamp))
+    return out
+
+
+def run_shuffled(node, probe, executor):
+    """The same stamped inputs as a loaded machine delivers them: t_0 republished during
+    the start-up hold (in other orders), the forces after posture_rate, and the previous
+    step's cmd_vel only after everything else of t_k."""
+    out = []
+    orders = [('rate', 'forces', 'plane', 'posture', 'joints'),
+              ('joints', 'rate', 'plane', 'forces', 'posture'),
+              ('posture', 'plane', 'rate', 'joints', 'forces')]
+    for k, stamp in enumerate(RUN_STAMPS):
+        repeats = 3 if k == 0 else 1
+        for r in range(repeats):
+            publish_inputs(probe, stamp, RUN_PI_DOT, forces=run_forces(k),
+                           order=orders[(k + r) % len(orders)])
+            spin_until(executor, lambda: False, 0.05)
+        if k:
+            assert stamp not in probe.commands, 'answered without the cmd_vel of t_k-1'
+            run_cmd_vel(probe, k - 1)
+        out.append(answer(probe, executor, stamp))
+        if k == 0:   # the hold ends with t_0 answered: a last repeat of t_0 before t_1
+            publish_inputs(probe, stamp, RUN_PI_DOT, forces=run_forces(k))
+            spin_until(executor, lambda: False, 0.05)
+    return out
+
+
+def test_node_same_stamped_inputs_give_the_same_commands_whatever_the_arrival(rig):
+    """DESIGN.md sec. 5: the cmd_vel of t_k-1 (waited for), the forces of t_k (waited for)
+    and repeats of t_0 (no state advances) make the commands a function of the stamped
+    inputs alone. Before the wait, a late cmd_vel left t_k on the cmd_vel of t_k-2."""
+    reference = run_in_order(*rig)
+    assert rig[0].core.contact_force_gain > 0.0
+    with solver_rig() as shuffled:
+        result = run_shuffled(*shuffled)
+    for k, (a, b) in enumerate(zip(reference, result, strict=True)):
+        np.testing.assert_array_equal(a[0], b[0], err_msg=f'u at t_{k}')
+        np.testing.assert_array_equal(a[1], b[1], err_msg=f'gamma at t_{k}')
+    # The cmd_vel, the roll rate and the force correction all show in the commands.
+    assert np.ptp(np.array([a[0][2::3] for a in reference]), axis=0).min() > 1e-3
+    assert reference[0][1].min() < -1.0 and np.abs(reference[0][0][:2]).max() > 1e-3
+
+
+def test_node_stops_waiting_for_a_cmd_vel_source_out_of_step():
+    with solver_rig(Parameter('cmd_vel_wait', value=0.2)) as (node, probe, executor):
+        probe.cmd_vel(5 * MS, 0.1)
+        assert spin_until(executor, lambda: node._cmd_vel.newest_stamp == 5 * MS, 5.0)
+        publish_inputs(probe, 10 * MS)
+        answer(probe, executor, 10 * MS)
+        # No cmd_vel stamped 10 ms: the wait is bounded, then the newest one is used ...
+        start = time.monotonic()
+        publish_inputs(probe, 20 * MS)
+        np.testing.assert_allclose(answer(probe, executor, 20 * MS)[0][2::3], 0.1 / R)
+        assert time.monotonic() - start >= 0.2
+        assert node.diagnostics.values['cmd_vel_wait_timeouts'] == 1
+        # ... and the source, out of step, is not waited for again.
+        publish_inputs(probe, 30 * MS)
+        answer(probe, executor, 30 * MS)
+        assert node.diagnostics.values['cmd_vel_wait_timeouts'] == 1
+        # Two steps in a row with the previous step's cmd_vel: in step again, waited for.
+        for stamp in (40 * MS, 50 * MS):
+            probe.cmd_vel(stamp - 10 * MS, 0.05)
+            assert spin_until(executor,
+                              lambda s=stamp: node._cmd_vel.newest_stamp == s - 10 * MS, 5.0)
+            publish_inputs(probe, stamp)
+            answer(probe, executor, stamp)
+        publish_inputs(probe, 60 * MS)
+        spin_until(executor, lambda: False, 0.1)
+        assert 60 * MS not in probe.commands
+        probe.cmd_vel(50 * MS, 0.2)
+        np.testing.assert_allclose(answer(probe, executor, 60 * MS)[0][2::3], 0.2 / R)
+        assert node.diagnostics.values['cmd_vel_wait_timeouts'] == 1
 
 
 def test_node_uses_the_cmd_vel_of_the_previous_step_and_times_it_out(rig):

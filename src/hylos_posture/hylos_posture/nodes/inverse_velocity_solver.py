@@ -4,17 +4,27 @@ with the contact-force correction s_n = K_f (f_n - f_0) (eq. 37).
 On each ``posture_rate`` stamped t_k, joined with the ``posture``, ``joint_states``,
 ``contact_plane`` (and, when K_f > 0, the four ``contact_forces/*``, projected on the plane
 normal) of the same stamp, it
-builds xi_dot from pi_dot and the newest ``cmd_vel`` stamped strictly before t_k (one step
-of delay, so the result never depends on which branch of the pipeline arrived first),
-solves the model with the measured steering fed back, and publishes ``joint_commands``
-stamped t_k. Safety (DESIGN.md section 6): stale cmd_vel stops the horizontal motion;
-stale posture_rate or sensors stop everything (zero rates, steering held).
+builds xi_dot from pi_dot and the ``cmd_vel`` of the previous step (stamped t_k-1, the
+stamp answered before; one step of delay), solves the model with the measured steering
+fed back, and publishes ``joint_commands`` stamped t_k.
+
+The cmd_vel of t_k-1 comes from the trajectory controller, which runs on the odometry of
+t_k-1 off the critical path, so it may reach us after the sensors of t_k: taking "the
+newest one there" made the run depend on the machine's load (DESIGN.md section 5). While
+the cmd_vel source is in step (it has answered the stamps we solve), t_k waits for it,
+at most ``cmd_vel_wait`` of wall time (the lock-step clock stands still meanwhile); a
+time-out marks the source out of step (teleop, a dead controller: the newest cmd_vel
+before t_k is used from then on, without waiting) until it answers two steps in a row.
+
+Safety (DESIGN.md section 6): stale cmd_vel stops the horizontal motion; stale
+posture_rate or sensors stop everything (zero rates, steering held).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -46,6 +56,9 @@ NAN = float('nan')
 # rad (and unit-normal components): f_0 changes by well under 1 % within this.
 F0_REUSE_TOLERANCE = 2e-3
 SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
+# Solves in a row that found the cmd_vel of their previous step before a source that timed
+# out counts as in step again (a 10 Hz teleop stamped with sim time never does).
+CMD_VEL_RESYNC = 2
 # Columns of joint_commands (JOINT_NAMES order) that carry a velocity / a position.
 _VELOCITY_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if not n.endswith('steer')])
 _STEER_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if n.endswith('steer')])
@@ -133,6 +146,9 @@ class InverseVelocitySolver(SuiteNode):
         p.add('posture_rate_timeout', 0.1, 'stamp age (s) of posture_rate, behind the newest '
               'joint_states, beyond which the rover stops',
               finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
+        p.add('cmd_vel_wait', 0.5, 'longest wait (s, wall clock) for the cmd_vel of the '
+              'previous step while its source is in step; 0: never wait (newest cmd_vel)',
+              finite_number(0.0, 5.0), low=0.0, high=5.0)
         p.add('sensor_timeout', 0.1, 'age (s, node clock) of the newest joint_states beyond '
               'which the rover stops', finite_number(0.0, 10.0, open_low=True),
               low=0.0, high=10.0)
@@ -169,6 +185,9 @@ class InverseVelocitySolver(SuiteNode):
         self._measured_gamma = None
         self._held_gamma = None
         self._stopped_for = None
+        self._cmd_vel_in_step = True    # expect the previous step's cmd_vel, see module doc
+        self._cmd_vel_hits = 0
+        self._cmd_vel_waiting = False
 
         self._writer = JointStateWriter(JOINT_NAMES, 'base_link')
         self._writer.position[:] = NAN
@@ -189,6 +208,7 @@ class InverseVelocitySolver(SuiteNode):
             self.create_subscription(WrenchStamped, f'contact_forces/{leg}',
                                      lambda msg, i=i: self._on_force(i, msg), QOS)
         self._watchdog = self.create_timer(self._watchdog_period, self._check_sensors)
+        self._make_cmd_vel_timer()
         self.diagnostics.values['solved'] = 0
 
     def _apply_parameters(self, values: dict) -> None:
@@ -202,6 +222,11 @@ class InverseVelocitySolver(SuiteNode):
         self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
         self._sensor_timeout = int(float(values['sensor_timeout']) * 1e9)
         self._controller_commands = bool(values['controller_commands'])
+        wait = float(values['cmd_vel_wait'])
+        if getattr(self, '_cmd_vel_wait', wait) != wait and hasattr(self, '_cmd_vel_timer'):
+            self._cmd_vel_wait = wait
+            self._make_cmd_vel_timer()
+        self._cmd_vel_wait = wait
         period = float(values['watchdog_period'])
         if getattr(self, '_watchdog_period', period) != period and hasattr(self, '_watchdog'):
             self._watchdog.cancel()
@@ -285,6 +310,9 @@ class InverseVelocitySolver(SuiteNode):
                 self._cmd_vel.clear()
         if not self._cmd_vel.add(stamp, value):
             self.diagnostics.reject('out_of_order', f'cmd_vel stamp {stamp} ns')
+            return
+        if self._cmd_vel_waiting:
+            self._process()
 
     def _on_posture_rate(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
@@ -322,15 +350,33 @@ class InverseVelocitySolver(SuiteNode):
                 if any(force is None for force in found):
                     continue
                 forces = np.array(found) @ normal   # f_n along the plane normal
+            cmd_vel = self._select_cmd_vel(stamp)
+            if cmd_vel is None:
+                self._wait_for_cmd_vel()
+                return   # later stamps wait behind this one
             stamp_msg, rate = self._pending.pop(stamp)
             for older in [s for s in self._pending if s < stamp]:
                 del self._pending[older]
                 self.diagnostics.reject('unpaired', f'posture_rate {older} ns skipped')
-            self._solve(stamp, stamp_msg, rate, joints, posture, normal, forces)
+            self._solve(stamp, stamp_msg, rate, joints, posture, normal, forces, cmd_vel)
 
-    def _select_cmd_vel(self, stamp: int) -> np.ndarray:
-        """The newest cmd_vel stamped strictly before t_k, zero when missing or stale."""
+    def _select_cmd_vel(self, stamp: int) -> np.ndarray | None:
+        """The newest cmd_vel stamped strictly before t_k, zero when missing or stale; None
+        while the one of the previous step, from a source in step, is still to come."""
         entry = self._cmd_vel.newest_before(stamp)
+        previous = self._last_solved
+        if previous is not None and previous < stamp:
+            if entry is not None and entry[0] == previous:
+                self._cmd_vel_hits += 1
+                if self._cmd_vel_hits >= CMD_VEL_RESYNC:
+                    self._cmd_vel_in_step = True
+            else:
+                self._cmd_vel_hits = 0
+                if ((entry is None or entry[0] < previous) and self._cmd_vel_in_step
+                        and self._cmd_vel_wait > 0.0 and self.count_publishers('cmd_vel')):
+                    return None
+        self._cmd_vel_waiting = False
+        self._cmd_vel_timer.cancel()
         if entry is None or stamp - entry[0] > self._cmd_timeout:
             self.diagnostics.condition('cmd_vel', WARN, 'cmd_vel missing or stale: '
                                        'horizontal motion stopped')
@@ -338,9 +384,38 @@ class InverseVelocitySolver(SuiteNode):
         self.diagnostics.condition('cmd_vel', None)
         return entry[1]
 
-    def _solve(self, stamp, stamp_msg, rate, joints, posture, normal, forces) -> None:
+    def _make_cmd_vel_timer(self) -> None:
+        """A one-shot wall-clock timer bounding the wait for a cmd_vel: sim time stands
+        still while the lock-step bridge waits for us."""
+        if hasattr(self, '_cmd_vel_timer'):
+            self._cmd_vel_timer.cancel()
+            self.destroy_timer(self._cmd_vel_timer)
+        self._cmd_vel_timer = self.create_timer(
+            max(self._cmd_vel_wait, 1e-3), self._on_cmd_vel_wait_expired,
+            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        self._cmd_vel_waiting = False
+
+    def _wait_for_cmd_vel(self) -> None:
+        if not self._cmd_vel_waiting:
+            self._cmd_vel_waiting = True
+            self._cmd_vel_timer.reset()
+
+    def _on_cmd_vel_wait_expired(self) -> None:
+        self._cmd_vel_timer.cancel()
+        if not self._cmd_vel_waiting:
+            return
+        self._cmd_vel_waiting = False
+        self._cmd_vel_in_step = False
+        self.diagnostics.values['cmd_vel_wait_timeouts'] = (
+            self.diagnostics.values.get('cmd_vel_wait_timeouts', 0) + 1)
+        self.get_logger().warning(
+            f'no cmd_vel for the previous step within {self._cmd_vel_wait} s: its source '
+            'is out of step, the newest cmd_vel is used without waiting')
+        self._process()
+
+    def _solve(self, stamp, stamp_msg, rate, joints, posture, normal, forces,
+               cmd_vel) -> None:
         legs = joints.reshape(4, 4)
-        cmd_vel = self._select_cmd_vel(stamp)
         try:
             configuration = Configuration(roll=float(posture[0]), pitch=float(posture[1]),
                                           alpha=legs[:, 0], beta=legs[:, 1], gamma=legs[:, 2],
