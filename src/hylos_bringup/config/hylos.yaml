@@ -77,7 +77,11 @@ inverse_velocity_solver:
     damping: 0.01                     # m, max damping of a singular leg block of J~
     hold_speed: 0.0001                # m/s, below it the steering is held
     exact_model: true                 # false: the printed paper (eq. 8-9), to compare
-    contact_force_gain: 0.0005        # K_f of eq. 37 (m/s per N); 0 disables s_n
+    # K_f of eq. 37 (m/s per N); 0 disables s_n. Measured in the sim (docs/nodes.md) the
+    # twist mode answers a leg velocity at once, c = 7000-8600 N per m/s (contact
+    # damping), then k = 120-160 N/mm: stable needs K_f c < 1; 2e-5 gives K_f c = 0.17.
+    contact_force_gain: 0.00002
+    contact_force_form: twist         # twist (d d^T, default) | per_wheel (the paper's)
     max_normal_speed: 0.02            # m/s, clip of s_n
     controller_commands: true         # also the ros2_control style */commands topics
 sim_bridge:

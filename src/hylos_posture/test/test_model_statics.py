@@ -3,9 +3,12 @@
 import numpy as np
 import pytest
 from hylos_posture.model.control import (
+    RECTANGLE_TWIST,
     contact_force_correction,
     posture_rate,
     reference_normal_forces,
+    stance_twist_mode,
+    twist_mode,
 )
 from hylos_posture.model.geometry import load_default_geometry
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
@@ -124,3 +127,35 @@ def test_contact_force_correction_unloads_an_overloaded_wheel():
     np.testing.assert_allclose(contact_force_correction(f_n, f_0, 1e-3 * np.eye(4)), s_n)
     with pytest.raises(ValueError):
         contact_force_correction(f_n, f_0, np.eye(3))
+
+
+def test_twist_mode_is_the_load_pattern_statics_leaves_free():
+    c = Configuration.nominal(GEOMETRY)
+    np.testing.assert_allclose(stance_twist_mode(GEOMETRY, c), RECTANGLE_TWIST, atol=1e-12)
+    # Any quadrilateral: d balances no force and no moment, and is unit.
+    points = np.array([[0.35, 0.16, -0.3], [0.28, -0.14, -0.25], [-0.3, 0.15, -0.28],
+                       [-0.33, -0.15, -0.26]])
+    normal = np.array([0.1, -0.05, 1.0]) / np.linalg.norm([0.1, -0.05, 1.0])
+    d = twist_mode(points, normal)
+    assert d[0] > 0.0 and abs(np.linalg.norm(d) - 1.0) < 1e-12
+    moment = np.cross(points, normal).T @ d
+    assert abs(d.sum()) < 1e-12 and np.abs(moment).max() < 1e-12
+    with pytest.raises(ValueError, match='collinear'):
+        twist_mode(np.array([[0.0, y, 0.0] for y in (0.0, 0.1, 0.2, 0.3)]), [0.0, 0.0, 1.0])
+
+
+def test_contact_force_correction_of_the_twist_form_ignores_what_statics_fixes():
+    f_0 = np.full(4, 30.0)
+    statics_fixed = np.array([1.0, 1.0, 1.0, 1.0]) * 3 + np.array([1.0, 1.0, -1.0, -1.0]) \
+        + np.array([2.0, -2.0, 2.0, -2.0])
+    np.testing.assert_allclose(
+        contact_force_correction(f_0 + statics_fixed, f_0, 1e-3, twist=RECTANGLE_TWIST), 0.0,
+        atol=1e-15)
+    twist_load = 4.0 * RECTANGLE_TWIST
+    np.testing.assert_allclose(contact_force_correction(
+        f_0 + statics_fixed + twist_load, f_0, 1e-3, twist=RECTANGLE_TWIST),
+        1e-3 * twist_load)
+    with pytest.raises(ValueError, match='scalar'):
+        contact_force_correction(f_0, f_0, np.full(4, 1e-3), twist=RECTANGLE_TWIST)
+    with pytest.raises(ValueError, match='unit'):
+        contact_force_correction(f_0, f_0, 1e-3, twist=2.0 * RECTANGLE_TWIST)

@@ -84,18 +84,32 @@ def test_roll_rate_needs_steering_and_does_not_slip_once_fed_back():
     assert residual(fed_back, np.zeros(3), pi_dot, second) < 1e-6
 
 
-def test_contact_force_correction_moves_the_overloaded_wheel_out_of_the_ground():
+def test_contact_force_correction_acts_on_the_twist_mode_only():
+    """Eq. 37 on the diagonal pattern d: a load error on the moments statics fixes (total,
+    front-rear, left-right) gives no leg motion; the twist part moves the overloaded
+    diagonal out of the ground at K_f d d^T (f_n - f_0). per_wheel is the paper's form."""
     core = InverseVelocitySolverCore(GEOMETRY)
     core.contact_force_gain = 1e-3
-    f_0 = core.reference_forces(nominal())
-    forces = f_0 + np.array([5.0, -5.0, -5.0, 5.0])
-    command = core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), forces)
-    x_dot = np.zeros(6)
-    slip = slip_velocity(GEOMETRY, nominal(), x_dot, joint_rates_from_u(command.u))
-    np.testing.assert_allclose(slip[:, 2], 1e-3 * np.array([5.0, -5.0, -5.0, 5.0]),
+    f_0, twist = core.reference_forces(nominal())
+    np.testing.assert_allclose(twist, [0.5, -0.5, -0.5, 0.5], atol=1e-12)
+
+    def normal_slip(forces):
+        command = core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), forces)
+        return slip_velocity(GEOMETRY, nominal(), np.zeros(6),
+                             joint_rates_from_u(command.u))[:, 2]
+
+    statics_fixed = np.array([4.0, 4.0, 4.0, 4.0]) + np.array([3.0, 3.0, -3.0, -3.0]) \
+        + np.array([2.0, -2.0, 2.0, -2.0])
+    np.testing.assert_allclose(normal_slip(f_0 + statics_fixed), 0.0, atol=1e-12)
+    diagonal = np.array([5.0, -5.0, -5.0, 5.0])
+    np.testing.assert_allclose(normal_slip(f_0 + statics_fixed + diagonal), 1e-3 * diagonal,
                                atol=1e-9)
+    core.contact_force_form = 'per_wheel'
+    np.testing.assert_allclose(normal_slip(f_0 + statics_fixed + diagonal),
+                               1e-3 * (statics_fixed + diagonal), atol=1e-9)
     core.contact_force_gain = 0.0
-    assert np.all(core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), forces).u == 0.0)
+    assert np.all(core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7),
+                             f_0 + diagonal).u == 0.0)
 
 
 @contextmanager
@@ -132,7 +146,7 @@ def rig():
 
 
 def publish_inputs(probe, stamp, pi_dot=None, order=('sensors', 'posture', 'plane', 'rate'),
-                   gamma=None, forces=None):
+                   gamma=None, forces=None, target=None):
     """The solver's inputs of one stamp in the given order; 'sensors' is every sensor
     (forces first), 'joints' and 'forces' are joint_states and the contact forces alone."""
     def posture():
@@ -155,7 +169,7 @@ def publish_inputs(probe, stamp, pi_dot=None, order=('sensors', 'posture', 'plan
         msg = JointState()
         set_stamp(msg.header.stamp, stamp)
         msg.name = list(POSTURE_NAMES)
-        msg.position = [float(v) for v in POSTURE]
+        msg.position = [float(v) for v in (POSTURE if target is None else target)]
         msg.velocity = [float(v) for v in (np.zeros(7) if pi_dot is None else pi_dot)]
         probe.rate_pub.publish(msg)
 
@@ -309,6 +323,21 @@ def test_node_stops_waiting_for_a_cmd_vel_source_out_of_step():
         probe.cmd_vel(50 * MS, 0.2)
         np.testing.assert_allclose(answer(probe, executor, 60 * MS)[0][2::3], 0.2 / R)
         assert node.diagnostics.values['cmd_vel_wait_timeouts'] == 1
+
+
+def test_node_holds_the_legs_when_the_posture_controller_holds(rig):
+    """Posture control off (pi_d = pi, pi_dot = 0): pure rolling, no eq. 37 leg motion
+    even with the diagonals loaded unevenly; aiming anywhere else, the correction acts."""
+    node, probe, executor = rig
+    forces = run_forces(0)
+    publish_inputs(probe, 10 * MS, forces=forces)
+    np.testing.assert_array_equal(answer(probe, executor, 10 * MS)[0], 0.0)
+    target = POSTURE + np.array([0, 0, 1e-9, 0, 0, 0, 0])
+    publish_inputs(probe, 20 * MS, forces=forces, target=target)
+    u = answer(probe, executor, 20 * MS)[0].reshape(4, 3)
+    assert np.abs(u[:, :2]).max() > 1e-4
+    f_0, twist = node.core.reference_forces(nominal())
+    assert abs(twist @ (forces @ NORMAL - f_0)) > 1.0
 
 
 def test_node_uses_the_cmd_vel_of_the_previous_step_and_times_it_out(rig):

@@ -2,7 +2,12 @@
 
 import numpy as np
 
+from .kinematics import leg_kinematics
 from .statics import contact_forces
+
+# The statically indeterminate ("twist", diagonal) load pattern of a rectangular stance,
+# legs fl, fr, rl, rr: one diagonal pair loaded, the other unloaded.
+RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
 
 
 def _vector(value, size: int, name: str) -> np.ndarray:
@@ -30,17 +35,75 @@ def reference_normal_forces(geometry, configuration, method: str = 'minimum_norm
     return contact_forces(geometry, configuration, method=method).normal_forces
 
 
-def contact_force_correction(f_n, f_0, k_f) -> np.ndarray:
-    """s_n = K_f (f_n - f_0) (eq. 37), m/s; K_f a scalar, (4,) diagonal or (4,4).
+def twist_mode(contact_points, normal) -> np.ndarray:
+    """d (4,), unit, d[0] > 0: the pattern of normal loads that statics leaves free.
 
-    f_n is the measured normal force of the ground on the wheel. An overloaded wheel
-    (f_n > f_0) gets s_n > 0, a velocity of its contact point out of the ground, which
-    the inverse velocity solver turns into leg motion that unloads it.
+    Normal loads f along the plane normal balance the weight with three equations: their
+    sum and their moments about the two in-plane axes, sum f_i = W, sum f_i x_i = M_y,
+    sum f_i y_i = M_x (x_i, y_i the contact points in the plane). For a given posture these
+    fix every load combination but one, the null vector d of [1; x; y]: loading one
+    diagonal pair and unloading the other. For a rectangular stance, d = (1, -1, -1, 1)/2
+    (RECTANGLE_TWIST) for fl, fr, rl, rr. Raises ValueError when the contact points are
+    collinear (no unique d).
+    """
+    points = np.asarray(contact_points, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    if points.shape != (4, 3) or n.shape != (3,) or not (
+            np.isfinite(points).all() and np.isfinite(n).all()):
+        raise ValueError('need 4 finite contact points (4, 3) and a finite normal (3,)')
+    length = float(np.linalg.norm(n))
+    if length < 1e-9:
+        raise ValueError('the normal must not be zero')
+    n = n / length
+    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    centred = points - points.mean(axis=0)
+    balance = np.vstack((np.ones(4), centred @ t1, centred @ t2))
+    _, sigma, vt = np.linalg.svd(balance)
+    if sigma[-1] < 1e-6 * max(sigma[0], 1e-12):
+        raise ValueError('contact points are collinear: the stance has no twist mode')
+    d = vt[-1]
+    return d if d[0] > 0.0 else -d
+
+
+def stance_twist_mode(geometry, configuration) -> np.ndarray:
+    """:func:`twist_mode` of the configuration's contact points on its first normal."""
+    points = leg_kinematics(geometry, configuration).contact_points
+    return twist_mode(points, configuration.normals[0])
+
+
+def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
+    """s_n (4,) of eq. 37, m/s: the contact detachment velocity commanded from the load
+    error. An overloaded wheel (f_n > f_0) gets s_n > 0, a velocity of its contact point
+    out of the ground, which the inverse velocity solver turns into leg motion that
+    unloads it.
+
+    ``twist=None``: the paper's form s_n = K_f (f_n - f_0), K_f a scalar, (4,) diagonal or
+    (4, 4). ``twist=d`` (:func:`twist_mode`): s_n = K_f d d^T (f_n - f_0), K_f a scalar,
+    which acts on the statically indeterminate pattern only. Why the latter is the one to
+    use: of the four load combinations, statics (eq. 15) fixes three for a given posture
+    (the total, the front-rear and the left-right moments), so the legs change them only
+    by changing the posture. The per-wheel form drives those too towards f_0, whose model
+    errors (a tread that touches at its edge, link masses) then fight the posture
+    controller. And on d itself its gain is that of the mode, four times what it is for
+    one leg pushed alone (a single wheel moved by h changes the twist by h/2 and its own
+    load by k h/4): a gain tuned per wheel ran the twist mode as a two-step limit cycle in
+    simulation (one diagonal pair carried the whole load on a 30 deg slope). The gain to
+    choose is from the twist loop: K_f x the twist stiffness x the control period well
+    below 1 (docs/nodes.md measures it).
     """
     f_n, f_0 = _vector(f_n, 4, 'f_n'), _vector(f_0, 4, 'f_0')
     gain = np.asarray(k_f, dtype=float)
     if not np.all(np.isfinite(gain)):
         raise ValueError('k_f must be finite')
+    if twist is not None:
+        d = _vector(twist, 4, 'twist')
+        if abs(float(d @ d) - 1.0) > 1e-9:
+            raise ValueError('twist must be a unit vector')
+        if gain.ndim != 0 or gain < 0.0:
+            raise ValueError('k_f of the twist form must be a non-negative scalar')
+        return float(gain) * d * float(d @ (f_n - f_0))
     if gain.ndim == 2:
         if gain.shape != (4, 4):
             raise ValueError(f'k_f matrix must be 4x4, got {gain.shape}')

@@ -1,12 +1,15 @@
 """Inverse-velocity solver: xi_dot -> joint rates u and steering angles gamma (eq. 25-33),
-with the contact-force correction s_n = K_f (f_n - f_0) (eq. 37).
+with the contact-force correction of eq. 37 on the twist mode, s_n = K_f d d^T (f_n - f_0)
+(model.control.contact_force_correction says why not the paper's per-wheel form).
 
 On each ``posture_rate`` stamped t_k, joined with the ``posture``, ``joint_states``,
 ``contact_plane`` (and, when K_f > 0, the four ``contact_forces/*``, projected on the plane
 normal) of the same stamp, it
 builds xi_dot from pi_dot and the ``cmd_vel`` of the previous step (stamped t_k-1, the
 stamp answered before; one step of delay), solves the model with the measured steering
-fed back, and publishes ``joint_commands`` stamped t_k.
+fed back, and publishes ``joint_commands`` stamped t_k. When the posture controller holds
+(pi_d = pi and pi_dot = 0 exactly: ``off`` mode, pure rolling), the legs hold too: no
+force correction.
 
 The cmd_vel of t_k-1 comes from the trajectory controller, which runs on the odometry of
 t_k-1 off the critical path, so it may reach us after the sensors of t_k: taking "the
@@ -29,7 +32,11 @@ from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from hylos_posture.model.control import contact_force_correction, reference_normal_forces
+from hylos_posture.model.control import (
+    contact_force_correction,
+    reference_normal_forces,
+    stance_twist_mode,
+)
 from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
@@ -46,6 +53,7 @@ from hylos_posture.nodes.common import (
     all_finite,
     declare_geometry,
     finite_number,
+    one_of,
     plane_normal_from_quaternion,
     run_nodes,
     set_stamp,
@@ -53,8 +61,10 @@ from hylos_posture.nodes.common import (
 )
 
 NAN = float('nan')
-# rad (and unit-normal components): f_0 changes by well under 1 % within this.
+# rad (and unit-normal components): f_0 and the twist mode d change by well under 1 %
+# within this.
 F0_REUSE_TOLERANCE = 2e-3
+FORCE_FORMS = ('twist', 'per_wheel')
 SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
 # Solves in a row that found the cmd_vel of their previous step before a source that timed
 # out counts as in step again (a 10 Hz teleop stamped with sim time never does).
@@ -92,33 +102,38 @@ class InverseVelocitySolverCore:
         self.hold_speed = 1e-4
         self.exact = True
         self.contact_force_gain = 0.0
+        self.contact_force_form = 'twist'
         self.max_normal_speed = 0.02
         self._f0_cache = None
 
-    def reference_forces(self, configuration: Configuration) -> np.ndarray:
-        """f_0 of eq. 37 (model.reference_normal_forces), reused while the configuration
-        stays within F0_REUSE_TOLERANCE of the one it was computed for: the force balance
-        costs about as much as the whole inverse-velocity solve and moves slowly."""
+    def reference_forces(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        """(f_0, d): f_0 of eq. 37 (model.reference_normal_forces) and the twist mode
+        (model.stance_twist_mode), reused while the configuration stays within
+        F0_REUSE_TOLERANCE of the one they were computed for: the force balance costs
+        about as much as the whole inverse-velocity solve and moves slowly."""
         key = np.concatenate(([configuration.roll, configuration.pitch], configuration.alpha,
                               configuration.beta, configuration.normals[0]))
         cache = self._f0_cache
         if cache is None or np.max(np.abs(key - cache[0])) > F0_REUSE_TOLERANCE:
             cache = (key, np.asarray(reference_normal_forces(self.geometry, configuration),
-                                     dtype=float))
+                                     dtype=float),
+                     stance_twist_mode(self.geometry, configuration))
             self._f0_cache = cache
-        return cache[1]
+        return cache[1], cache[2]
 
     def solve(self, configuration: Configuration, plane_normal: np.ndarray,
               cmd_vel: np.ndarray, pi_dot: np.ndarray,
               normal_forces: np.ndarray | None = None) -> JointCommand:
+        """The command for xi_dot; ``normal_forces`` None (or K_f = 0): no eq. 37 term."""
         xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2], float(cmd_vel[2]),
                                 pi_dot)
         s_n = None
         if self.contact_force_gain > 0.0 and normal_forces is not None:
-            f_0 = self.reference_forces(configuration)
-            s_n = np.clip(contact_force_correction(normal_forces, f_0,
-                                                   self.contact_force_gain),
-                          -self.max_normal_speed, self.max_normal_speed)
+            f_0, twist = self.reference_forces(configuration)
+            s_n = np.clip(contact_force_correction(
+                normal_forces, f_0, self.contact_force_gain,
+                twist=twist if self.contact_force_form == 'twist' else None),
+                -self.max_normal_speed, self.max_normal_speed)
         kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
         if s_n is not None:
             kwargs['normal_slip'] = s_n
@@ -160,9 +175,11 @@ class InverseVelocitySolver(SuiteNode):
               finite_number(0.0, 1.0), low=0.0, high=1.0)
         p.add('exact_model', True, 'rim contact point and leg-end rotation terms (DESIGN.md '
               'sec. 3); false: the printed paper (eq. 8-9), for comparison only')
-        p.add('contact_force_gain', 5e-4, 'K_f of eq. 37 (m/s per N): s_n = K_f (f_n - f_0) '
-              'on the normal rows; 0 disables it', finite_number(0.0, 0.01), low=0.0,
-              high=0.01)
+        p.add('contact_force_gain', 2e-5, 'K_f of eq. 37 (m/s per N); 0 disables the force '
+              'correction', finite_number(0.0, 0.01), low=0.0, high=0.01)
+        p.add('contact_force_form', 'twist', 'twist: s_n = K_f d d^T (f_n - f_0) on the '
+              "statically indeterminate load pattern d only; per_wheel: the paper's "
+              's_n = K_f (f_n - f_0), for comparison', one_of(*FORCE_FORMS))
         p.add('max_normal_speed', 0.02, 'clip (m/s) of the contact-force correction s_n',
               finite_number(0.0, 0.2), low=0.0, high=0.2)
         p.add('controller_commands', True, 'also publish ros2_control style '
@@ -217,6 +234,7 @@ class InverseVelocitySolver(SuiteNode):
         core.hold_speed = float(values['hold_speed'])
         core.exact = bool(values['exact_model'])
         core.contact_force_gain = float(values['contact_force_gain'])
+        core.contact_force_form = str(values['contact_force_form'])
         core.max_normal_speed = float(values['max_normal_speed'])
         self._cmd_timeout = int(float(values['cmd_vel_timeout']) * 1e9)
         self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
@@ -317,7 +335,7 @@ class InverseVelocitySolver(SuiteNode):
     def _on_posture_rate(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
         try:
-            _, rate = self._rate_index.read(msg, need_velocity=True)
+            target, rate = self._rate_index.read(msg, need_velocity=True)
         except ValueError as error:
             self.diagnostics.reject('bad_posture_rate', str(error))
             return
@@ -328,7 +346,7 @@ class InverseVelocitySolver(SuiteNode):
                 self.diagnostics.reject('out_of_order', f'posture_rate stamp {stamp} ns')
             return
         self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
-        self._pending[stamp] = (msg.header.stamp, rate)
+        self._pending[stamp] = (msg.header.stamp, target, rate)
         if len(self._pending) > 8:
             del self._pending[min(self._pending)]
             self.diagnostics.reject('unpaired', 'posture_rate without sensors')
@@ -354,7 +372,9 @@ class InverseVelocitySolver(SuiteNode):
             if cmd_vel is None:
                 self._wait_for_cmd_vel()
                 return   # later stamps wait behind this one
-            stamp_msg, rate = self._pending.pop(stamp)
+            stamp_msg, target, rate = self._pending.pop(stamp)
+            if forces is not None and not rate.any() and np.array_equal(target, posture):
+                forces = None   # the posture controller holds (off): so do the legs
             for older in [s for s in self._pending if s < stamp]:
                 del self._pending[older]
                 self.diagnostics.reject('unpaired', f'posture_rate {older} ns skipped')
