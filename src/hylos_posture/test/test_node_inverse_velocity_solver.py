@@ -112,6 +112,19 @@ def test_contact_force_correction_acts_on_the_twist_mode_only():
                              f_0 + diagonal).u == 0.0)
 
 
+def test_force_error_is_low_passed_over_the_stamps_and_restarts():
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.force_time_constant = 0.03
+    step = np.array([8.0, -8.0, -8.0, 8.0])
+    np.testing.assert_array_equal(core.filtered_force_error(10 * MS, step), step)
+    np.testing.assert_allclose(core.filtered_force_error(20 * MS, np.zeros(4)),
+                               step * (1.0 - 0.01 / 0.04))
+    # A long gap (or no stamp, or no forces) restarts it: the first value passes through.
+    np.testing.assert_array_equal(core.filtered_force_error(500 * MS, np.zeros(4)), 0.0)
+    core.reset_force_filter()
+    np.testing.assert_array_equal(core.filtered_force_error(510 * MS, step), step)
+
+
 @contextmanager
 def solver_rig(*parameters):
     """A solver node (``parameters`` on top of its defaults) and a probe publishing its

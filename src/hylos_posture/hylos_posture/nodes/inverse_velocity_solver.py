@@ -65,6 +65,7 @@ NAN = float('nan')
 # within this.
 F0_REUSE_TOLERANCE = 2e-3
 FORCE_FORMS = ('twist', 'per_wheel')
+MAX_FORCE_FILTER_GAP = 100_000_000  # ns; a longer stamp gap restarts the force filter
 SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
 # Solves in a row that found the cmd_vel of their previous step before a source that timed
 # out counts as in step again (a 10 Hz teleop stamped with sim time never does).
@@ -104,7 +105,28 @@ class InverseVelocitySolverCore:
         self.contact_force_gain = 0.0
         self.contact_force_form = 'twist'
         self.max_normal_speed = 0.02
+        self.force_time_constant = 0.0
         self._f0_cache = None
+        self._force_error = None    # (stamp ns, low-passed f_n - f_0)
+
+    def filtered_force_error(self, stamp: int | None, error: np.ndarray) -> np.ndarray:
+        """f_n - f_0 low-passed with ``force_time_constant`` over the stamps (one update
+        per solved stamp). The contact answers a leg velocity at once (contact damping,
+        docs/nodes.md): unfiltered, the loop K_f c must stay below 1, which is too slow
+        for a terrain that twists the stance; the low-pass takes the gain away at the
+        two-step period and lets K_f be several times higher."""
+        previous = self._force_error
+        if (stamp is None or previous is None or self.force_time_constant <= 0.0
+                or not 0 < stamp - previous[0] <= MAX_FORCE_FILTER_GAP):
+            filtered = error
+        else:
+            dt = (stamp - previous[0]) * 1e-9
+            filtered = previous[1] + dt / (self.force_time_constant + dt) * (error - previous[1])
+        self._force_error = None if stamp is None else (stamp, filtered)
+        return filtered
+
+    def reset_force_filter(self) -> None:
+        self._force_error = None
 
     def reference_forces(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
         """(f_0, d): f_0 of eq. 37 (model.reference_normal_forces) and the twist mode
@@ -123,17 +145,23 @@ class InverseVelocitySolverCore:
 
     def solve(self, configuration: Configuration, plane_normal: np.ndarray,
               cmd_vel: np.ndarray, pi_dot: np.ndarray,
-              normal_forces: np.ndarray | None = None) -> JointCommand:
-        """The command for xi_dot; ``normal_forces`` None (or K_f = 0): no eq. 37 term."""
+              normal_forces: np.ndarray | None = None, stamp: int | None = None
+              ) -> JointCommand:
+        """The command for xi_dot; ``normal_forces`` None (or K_f = 0): no eq. 37 term (and
+        the force filter restarts). ``stamp`` (ns) times the force filter; None: no
+        filtering."""
         xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2], float(cmd_vel[2]),
                                 pi_dot)
         s_n = None
         if self.contact_force_gain > 0.0 and normal_forces is not None:
             f_0, twist = self.reference_forces(configuration)
+            error = self.filtered_force_error(stamp, np.asarray(normal_forces, float) - f_0)
             s_n = np.clip(contact_force_correction(
-                normal_forces, f_0, self.contact_force_gain,
+                error, np.zeros(4), self.contact_force_gain,
                 twist=twist if self.contact_force_form == 'twist' else None),
                 -self.max_normal_speed, self.max_normal_speed)
+        else:
+            self.reset_force_filter()
         kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
         if s_n is not None:
             kwargs['normal_slip'] = s_n
@@ -175,11 +203,14 @@ class InverseVelocitySolver(SuiteNode):
               finite_number(0.0, 1.0), low=0.0, high=1.0)
         p.add('exact_model', True, 'rim contact point and leg-end rotation terms (DESIGN.md '
               'sec. 3); false: the printed paper (eq. 8-9), for comparison only')
-        p.add('contact_force_gain', 2e-5, 'K_f of eq. 37 (m/s per N); 0 disables the force '
+        p.add('contact_force_gain', 3e-4, 'K_f of eq. 37 (m/s per N); 0 disables the force '
               'correction', finite_number(0.0, 0.01), low=0.0, high=0.01)
         p.add('contact_force_form', 'twist', 'twist: s_n = K_f d d^T (f_n - f_0) on the '
               "statically indeterminate load pattern d only; per_wheel: the paper's "
               's_n = K_f (f_n - f_0), for comparison', one_of(*FORCE_FORMS))
+        p.add('contact_force_time_constant', 0.025, 'low-pass time constant (s, stamp '
+              'time) of f_n - f_0 before K_f; 0: unfiltered', finite_number(0.0, 1.0),
+              low=0.0, high=1.0)
         p.add('max_normal_speed', 0.02, 'clip (m/s) of the contact-force correction s_n',
               finite_number(0.0, 0.2), low=0.0, high=0.2)
         p.add('controller_commands', True, 'also publish ros2_control style '
@@ -235,6 +266,7 @@ class InverseVelocitySolver(SuiteNode):
         core.exact = bool(values['exact_model'])
         core.contact_force_gain = float(values['contact_force_gain'])
         core.contact_force_form = str(values['contact_force_form'])
+        core.force_time_constant = float(values['contact_force_time_constant'])
         core.max_normal_speed = float(values['max_normal_speed'])
         self._cmd_timeout = int(float(values['cmd_vel_timeout']) * 1e9)
         self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
@@ -440,7 +472,7 @@ class InverseVelocitySolver(SuiteNode):
             configuration = Configuration(roll=float(posture[0]), pitch=float(posture[1]),
                                           alpha=legs[:, 0], beta=legs[:, 1], gamma=legs[:, 2],
                                           normals=normal)
-            command = self.core.solve(configuration, normal, cmd_vel, rate, forces)
+            command = self.core.solve(configuration, normal, cmd_vel, rate, forces, stamp)
         except (ValueError, np.linalg.LinAlgError) as error:
             command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, str(error))
         if not all_finite(command.u, command.gamma):
@@ -486,6 +518,7 @@ class InverseVelocitySolver(SuiteNode):
         if self._stopped_for != reason:
             self.get_logger().warning(f'stopping the rover: {reason}')
         self._stopped_for = reason
+        self.core.reset_force_filter()
         self.diagnostics.condition('stale', WARN, f'stopped: {reason}')
         self._publish(stamp_msg, np.zeros(12), gamma)
 
