@@ -80,11 +80,12 @@ inverse_velocity_solver:
     # K_f of eq. 37 (m/s per N); 0 disables s_n. Measured in the sim (docs/nodes.md) the
     # twist mode answers a leg velocity at once, c = 7000-8600 N per m/s (contact
     # damping), then k = 120-160 N/mm. Unfiltered the loop needs K_f c < 1 (measured
-    # limit 1e-4..2e-4); low-passed (alpha = 0.29) K_f c < 2/alpha - 1 (measured limit
-    # 6e-4..1.2e-3). 3e-4 keeps a factor 2.5 and follows a 5 mm/s terrain twist with 17 N.
-    contact_force_gain: 0.0003
+    # limit 1e-4..2e-4), too slow for the ramps of `asymmetric`; low-passed with alpha =
+    # 0.15 per step, K_f c < 2/alpha - 1 (measured limit 1.4e-3..2e-3). 7e-4 keeps a
+    # factor 2 and follows a 5 mm/s terrain twist with 7 N of load error.
+    contact_force_gain: 0.0007
     contact_force_form: twist         # twist (d d^T, default) | per_wheel (the paper's)
-    contact_force_time_constant: 0.025  # s, low-pass of f_n - f_0 (alpha = 0.29 at 100 Hz)
+    contact_force_time_constant: 0.057  # s, low-pass of f_n - f_0 (alpha = 0.15 at 100 Hz)
     max_normal_speed: 0.02            # m/s, clip of s_n
     controller_commands: true         # also the ros2_control style */commands topics
 sim_bridge:

@@ -203,12 +203,12 @@ class InverseVelocitySolver(SuiteNode):
               finite_number(0.0, 1.0), low=0.0, high=1.0)
         p.add('exact_model', True, 'rim contact point and leg-end rotation terms (DESIGN.md '
               'sec. 3); false: the printed paper (eq. 8-9), for comparison only')
-        p.add('contact_force_gain', 3e-4, 'K_f of eq. 37 (m/s per N); 0 disables the force '
+        p.add('contact_force_gain', 7e-4, 'K_f of eq. 37 (m/s per N); 0 disables the force '
               'correction', finite_number(0.0, 0.01), low=0.0, high=0.01)
         p.add('contact_force_form', 'twist', 'twist: s_n = K_f d d^T (f_n - f_0) on the '
               "statically indeterminate load pattern d only; per_wheel: the paper's "
               's_n = K_f (f_n - f_0), for comparison', one_of(*FORCE_FORMS))
-        p.add('contact_force_time_constant', 0.025, 'low-pass time constant (s, stamp '
+        p.add('contact_force_time_constant', 0.057, 'low-pass time constant (s, stamp '
               'time) of f_n - f_0 before K_f; 0: unfiltered', finite_number(0.0, 1.0),
               low=0.0, high=1.0)
         p.add('max_normal_speed', 0.02, 'clip (m/s) of the contact-force correction s_n',
