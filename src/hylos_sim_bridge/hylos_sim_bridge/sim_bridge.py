@@ -11,7 +11,9 @@ the last command), apply it and step the physics to t_k+1. At start t_0 is repub
 until the first command stamped t_0 arrives or ``startup_timeout`` passes. ``realtime``:
 step at wall-clock pace and apply each command when it arrives; a command older than
 ``command_timeout`` stops the legs and wheels. The node is event driven (a subscription
-and a steady wall-clock timer), so it runs in its own process or in a shared executor.
+and a steady wall-clock timer), so it runs in its own process or in a shared executor;
+its own process spins the suite's lean executor (``hylos_posture.nodes.common``), as the
+control nodes do: in lock-step the bridge's turn-around is on the critical path.
 """
 
 import math
@@ -23,6 +25,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from hylos_posture.model.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
 from hylos_posture.model.rotations import quaternion_from_rpy
+from hylos_posture.nodes.common import SuiteNode, float_array, make_executor
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -32,7 +35,6 @@ from rcl_interfaces.msg import (
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -118,8 +120,10 @@ def parse_command(msg: JointState) -> tuple[np.ndarray | None, np.ndarray | None
     return rates, steer, ''
 
 
-class SimBridge(Node):
-    """The simulated robot's driver node (see the module docstring)."""
+class SimBridge(SuiteNode):
+    """The simulated robot's driver node (see the module docstring). A SuiteNode: no
+    default QoS event handlers and no type-description service, whose entities every
+    executor wake-up would otherwise visit."""
 
     def __init__(self, **kwargs):
         super().__init__('sim_bridge', **kwargs)
@@ -366,9 +370,9 @@ class SimBridge(Node):
         m['clock'].clock.sec, m['clock'].clock.nanosec = sec, nanosec
         joints = m['joints']
         joints.header.stamp = m['clock'].clock
-        joints.position = reading.joint_position.tolist()
-        joints.velocity = reading.joint_velocity.tolist()
-        joints.effort = reading.joint_effort.tolist()
+        joints.position = float_array(reading.joint_position)
+        joints.velocity = float_array(reading.joint_velocity)
+        joints.effort = float_array(reading.joint_effort)
         imu = m['imu']
         imu.header.stamp = m['clock'].clock
         roll, pitch = reading.imu_roll_pitch
@@ -398,7 +402,7 @@ class SimBridge(Node):
                                                           for v in reading.linear_velocity)
         twist.angular.x, twist.angular.y, twist.angular.z = (
             float(v) for v in reading.angular_velocity)
-        m['slip'].data = reading.wheel_slip.tolist()
+        m['slip'].data = float_array(reading.wheel_slip)
         self._reading = reading
 
     def _publish_messages(self) -> None:
@@ -572,7 +576,9 @@ def main(args=None) -> int:
     node = None
     try:
         node = SimBridge()
-        rclpy.spin(node)
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as error:

@@ -6,12 +6,14 @@ the ground, applies joint commands within the limits of hylos.yaml, steps the ph
 and returns a :class:`Readings` of every sensor (DESIGN.md sections 3 and 4).
 """
 
+import functools
 import math
 import os
 import sys
 import tempfile
 from collections import deque
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 import pybullet
@@ -182,6 +184,12 @@ class HylosWorld:
             raise ValueError('gui requested but no display (DISPLAY is not set)')
         self.client = client or BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
+        # The calls made at every physics step, bound once: BulletClient builds a new
+        # functools.partial on every attribute access.
+        self._call = SimpleNamespace(**{
+            name: functools.partial(getattr(pybullet, name), physicsClientId=c._client)
+            for name in ('getJointStates', 'setJointMotorControlArray', 'stepSimulation',
+                         'getContactPoints', 'getLinkStates', 'getBasePositionAndOrientation')})
         c.resetSimulation()
         c.setGravity(0.0, 0.0, -GRAVITY)
         # Bullet's sequential-impulse solver, not its MLCP (Dantzig): the MLCP bounds
@@ -260,14 +268,12 @@ class HylosWorld:
                              rollingFriction=self.friction.rolling,
                              spinningFriction=self.friction.spinning, restitution=0.0)
         g = self.geometry
-        self._efforts = np.tile([g.leg_effort, g.leg_effort, g.steer_effort, g.wheel_effort], 4)
+        self._effort_list = [g.leg_effort, g.leg_effort, g.steer_effort, g.wheel_effort] * 4
         self._steer = np.arange(2, 16, 4)
+        # The leg joints: alpha of fl, fr, rl, rr, then beta of each.
         self._legs = np.concatenate((np.arange(0, 16, 4), np.arange(1, 16, 4)))
-        self._q_min = np.full(16, -np.inf)
-        self._q_max = np.full(16, np.inf)
-        self._q_min[0::4], self._q_max[0::4] = g.alpha_min, g.alpha_max
-        self._q_min[1::4], self._q_max[1::4] = g.beta_min, g.beta_max
-        self._q_min[2::4], self._q_max[2::4] = g.steer_min, g.steer_max
+        self._leg_min = np.concatenate((g.alpha_min, g.beta_min)).astype(float)
+        self._leg_max = np.concatenate((g.alpha_max, g.beta_max)).astype(float)
         return robot
 
     # -- time -------------------------------------------------------------------------
@@ -376,36 +382,37 @@ class HylosWorld:
         self._steer_target = np.clip(values[2], g.steer_min, g.steer_max)
 
     def _step_once(self) -> None:
-        c = self.client
-        states = c.getJointStates(self.robot, self.joint_index)
-        q = np.array([s[0] for s in states])
+        call, robot = self._call, self.robot
+        q = np.array([state[0] for state in call.getJointStates(robot, self.joint_index)])
         rates = self._command_rates.copy()
         g = self.geometry
-        rates[self._steer] = np.clip(STEER_GAIN * (self._steer_target - q[self._steer]),
-                                     -g.steer_rate, g.steer_rate)
-        legs = self._legs
+        steer, legs = self._steer, self._legs
+        rates[steer] = np.minimum(np.maximum(STEER_GAIN * (self._steer_target - q[steer]),
+                                             -g.steer_rate), g.steer_rate)
+        q_legs = q[legs]
         # Leg servos track the integral of the commanded rate, as a motor drive with an
         # encoder loop does: without it the loaded joints creep through the solver's
         # compliance and the stance slowly twists. The reference stays near the joint
         # so that a stalled joint does not wind up.
-        self._leg_reference = np.clip(self._leg_reference + rates[legs] * self.dt,
-                                      q[legs] - LEG_WINDUP, q[legs] + LEG_WINDUP)
-        rates[legs] = np.clip(rates[legs] + LEG_GAIN * (self._leg_reference - q[legs]),
-                              -g.leg_rate, g.leg_rate)
+        reference = np.minimum(np.maximum(self._leg_reference + rates[legs] * self.dt,
+                                          q_legs - LEG_WINDUP), q_legs + LEG_WINDUP)
+        self._leg_reference = reference
+        leg_rates = np.minimum(np.maximum(rates[legs] + LEG_GAIN * (reference - q_legs),
+                                          -g.leg_rate), g.leg_rate)
         # Slow leg joints down as they reach a limit so they stop on it, never past it.
         approach = LIMIT_APPROACH * self.physics_rate
-        rates[legs] = np.clip(rates[legs], approach * (self._q_min[legs] - q[legs]),
-                              approach * (self._q_max[legs] - q[legs]))
-        c.setJointMotorControlArray(self.robot, self.joint_index, pybullet.VELOCITY_CONTROL,
-                                    targetVelocities=rates.tolist(),
-                                    forces=self._efforts.tolist())
-        c.stepSimulation()
+        rates[legs] = np.minimum(np.maximum(leg_rates, approach * (self._leg_min - q_legs)),
+                                 approach * (self._leg_max - q_legs))
+        call.setJointMotorControlArray(robot, self.joint_index, pybullet.VELOCITY_CONTROL,
+                                       targetVelocities=rates.tolist(),
+                                       forces=self._effort_list)
+        call.stepSimulation()
         self.steps += 1
         # Only the raw tuples here (about 12 us); read() reduces the period at once.
-        self._samples.append((c.getContactPoints(bodyA=self.robot, bodyB=self.terrain_id),
-                              c.getLinkStates(self.robot, self.wheel_links,
-                                              computeLinkVelocity=1),
-                              c.getBasePositionAndOrientation(self.robot)[1]))
+        self._samples.append((call.getContactPoints(bodyA=robot, bodyB=self.terrain_id),
+                              call.getLinkStates(robot, self.wheel_links,
+                                                 computeLinkVelocity=1),
+                              call.getBasePositionAndOrientation(robot)[1]))
 
     def step(self, count: int = 1) -> None:
         """Advance the physics by ``count`` steps of 1 / physics_rate."""
