@@ -60,7 +60,7 @@ def test_contact_forces_are_the_ground_impulse_over_the_control_period():
     world = HylosWorld(GEOMETRY, make_terrain('asymmetric'))
     try:
         rng = np.random.default_rng(0)
-        substeps = 4
+        substeps = round(world.physics_rate / 100.0)    # the world's default control rate
         period = substeps / world.physics_rate
         gravity = np.array([0.0, 0.0, -WEIGHT])
         before = _momentum(world)
