@@ -96,9 +96,11 @@ class _Series:
         return out
 
 
-def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
-    """(columns, checks) of a run: time series aligned on the ground-truth stamps, and the
-    per-topic message counts and non-finite values found in every message of the bag."""
+def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None = None
+             ) -> tuple[dict, dict]:
+    """(columns, checks) of a run: time series aligned on the ground-truth stamps up to
+    ``end_time`` (s, stamp time; all when None), and the per-topic message counts and
+    non-finite values found in every message of the bag."""
     prefix = namespace.rstrip('/') + '/' if namespace else '/'
     series = defaultdict(_Series)
     counts, nan_topics = defaultdict(int), defaultdict(int)
@@ -158,6 +160,8 @@ def read_run(bag_path: str | Path, namespace: str = '') -> tuple[dict, dict]:
     if not series['gt'].t:
         raise ValueError(f'{bag_path}: no ground_truth/odom messages')
     base_t = np.unique(np.asarray(series['gt'].t))
+    if end_time is not None:
+        base_t = base_t[base_t <= end_time + 1e-9]
     columns = {'t': base_t}
     gt = series['gt'].on(base_t, 8)
     for k, key in enumerate(('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'vx', 'vy')):

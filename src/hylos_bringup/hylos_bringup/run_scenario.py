@@ -292,7 +292,11 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
             bag.close()
             lease.release()
     write_metadata(bag)
-    _write_results(scenario, folder, rtf)
+    # The run ends at a stamp, not at whatever the recorder had received when it stopped,
+    # so the same seed gives the same series and summary.
+    end_time = end_sim if state.tipped_at is None else min(
+        end_sim if end_sim is not None else math.inf, state.tipped_at + TIP_HOLD)
+    _write_results(scenario, folder, rtf, end_time)
     return folder
 
 
@@ -344,8 +348,9 @@ def _send_path(executor, node, publisher, message, processes) -> None:
             executor.spin_once(timeout_sec=0.02)
 
 
-def _write_results(scenario: Scenario, folder: Path, rtf: float) -> dict:
-    columns, checks = analysis.read_run(folder / 'bag' / 'bag_0.mcap')
+def _write_results(scenario: Scenario, folder: Path, rtf: float,
+                   end_time: float | None = None) -> dict:
+    columns, checks = analysis.read_run(folder / 'bag' / 'bag_0.mcap', end_time=end_time)
     columns = analysis.add_derived_columns(columns, scenario)
     stability = analysis.stability_margins(columns, analysis.in_contact(columns, scenario))
     columns['stability_margin'] = stability
