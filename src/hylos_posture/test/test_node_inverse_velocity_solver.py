@@ -307,6 +307,32 @@ def test_node_same_stamped_inputs_give_the_same_commands_whatever_the_arrival(ri
     assert reference[0][1].min() < -1.0 and np.abs(reference[0][0][:2]).max() > 1e-3
 
 
+def test_node_takes_a_late_repeat_of_the_t0_cmd_vel_as_t0_not_as_teleop(rig):
+    """Sim time starts at 0, so the trajectory controller's answer to t_0 is stamped 0, like
+    teleop's unstamped cmd_vel. The start-up hold republishes t_0 and the chain answers it
+    again, possibly after the sensors of t_1: re-stamped at t_1 as teleop, that repeat took
+    the place of the real cmd_vel of t_1 and t_2 ran on the one of t_0 (the same-seed runs
+    differed that way, depending on the arrival)."""
+    node, probe, executor = rig
+    probe.sensors(0)
+    assert spin_until(executor, lambda: node._newest_sensor == 0, 5.0)
+    probe.cmd_vel(0, 0.02)
+    assert spin_until(executor, lambda: node._cmd_vel.newest_stamp == 0, 5.0)
+    publish_inputs(probe, 0)
+    np.testing.assert_array_equal(answer(probe, executor, 0)[0], 0.0)
+    probe.sensors(10 * MS)
+    assert spin_until(executor, lambda: node._newest_sensor == 10 * MS, 5.0)
+    publish_inputs(probe, 0, order=('posture', 'plane', 'rate'))
+    probe.cmd_vel(0, 0.02)
+    spin_until(executor, lambda: False, 0.05)
+    publish_inputs(probe, 10 * MS, order=('posture', 'plane', 'rate'))
+    np.testing.assert_allclose(answer(probe, executor, 10 * MS)[0][2::3], 0.02 / R)
+    probe.cmd_vel(10 * MS, 0.1)
+    assert spin_until(executor, lambda: node._cmd_vel.newest_stamp == 10 * MS, 5.0)
+    publish_inputs(probe, 20 * MS)
+    np.testing.assert_allclose(answer(probe, executor, 20 * MS)[0][2::3], 0.1 / R)
+
+
 def test_node_stops_waiting_for_a_cmd_vel_source_out_of_step():
     with solver_rig(Parameter('cmd_vel_wait', value=0.2)) as (node, probe, executor):
         probe.cmd_vel(5 * MS, 0.1)

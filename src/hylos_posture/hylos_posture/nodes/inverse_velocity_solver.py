@@ -19,6 +19,10 @@ at most ``cmd_vel_wait`` of wall time (the lock-step clock stands still meanwhil
 time-out marks the source out of step (teleop, a dead controller: the newest cmd_vel
 before t_k is used from then on, without waiting) until it answers two steps in a row.
 
+A zero-stamped cmd_vel is teleop's and counts as received at the newest sensor stamp,
+except on sim time from 0 while the source is in step: there it is the answer to t_0 (its
+start-up repeats must not stand in for the cmd_vel of t_1).
+
 Safety (DESIGN.md section 6): stale cmd_vel stops the horizontal motion; stale
 posture_rate or sensors stop everything (zero rates, steering held).
 """
@@ -353,8 +357,10 @@ class InverseVelocitySolver(SuiteNode):
             self.diagnostics.reject('bad_cmd_vel', 'non-finite')
             return
         stamp = stamp_ns(msg.header.stamp)
-        if stamp == 0:
-            # Teleop without a stamp: it counts as received at the newest sensor stamp.
+        if stamp == 0 and not (self._cmd_vel_in_step and self._first_sensor in (None, 0)):
+            # Teleop without a stamp: it counts as received at the newest sensor stamp. On
+            # sim time from 0, a source in step stamps t_0 with 0 (its repeats during the
+            # start-up hold can come after the sensors of t_1): that stamp is real.
             stamp = self._newest_sensor if self._newest_sensor is not None else 0
             if self._cmd_vel.newest_stamp == stamp:
                 self._cmd_vel.clear()
