@@ -11,7 +11,7 @@
       l1: 0.20            # length of link 1, hip to knee (L1)
       l2: 0.20            # length of link 2, knee to wheel centre (L2)
       wheel_radius: 0.06  # wheel radius (r)
-      wheel_width: 0.03   # tread width of the disc wheel
+      wheel_width: 0.01   # tread width of the disc wheel (narrow: see the slope scenarios)
     mass:
       platform: 8.0       # platform body, centred at G
       link1: 0.3          # each link 1

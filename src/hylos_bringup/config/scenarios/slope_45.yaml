@@ -23,3 +23,9 @@ posture:
   mode: slope
 metrics:
   settle_time: 5.0
+# Slower posture gains and roll rate than hylos.yaml's (tuned for the asymmetric ramps):
+# the 20.7 deg roll correction at 0.6 rad/s made the wheels slip from the first step.
+parameters:
+  posture_controller:
+    gains: [2.0, 2.0, 1.0, 0.5, 0.5, 0.5, 0.5]
+    rate_limits: [0.1, 0.1, 0.02, 0.05, 0.05, 0.05, 0.05]
