@@ -23,3 +23,8 @@ posture:
   mode: slope
 metrics:
   settle_time: 5.0
+# Slower posture gains than hylos.yaml's (tuned for the asymmetric ramps): with 10/s
+# the loads on the cross slope chattered between diagonal pairs once the roll converged.
+parameters:
+  posture_controller:
+    gains: [2.0, 2.0, 1.0, 0.5, 0.5, 0.5, 0.5]
