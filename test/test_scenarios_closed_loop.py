@@ -92,16 +92,22 @@ def test_same_seed_gives_the_same_ground_truth(run):
         assert first.get(key) == second.get(key), key
 
 
+# The posture the slope posture must beat. Across the slope (theta_s = 90 deg) psi' = 0
+# (eq. 34), so pi_s *is* pi_n (eq. 35) and the nominal run differs only by noise: there the
+# comparison is with the legs locked (pure rolling, the platform parallel to the slope).
+BASELINE = {0: 'nominal', 45: 'nominal', 90: 'off'}
+
+
 @pytest.mark.parametrize('theta', [0, 45, 90])
 def test_slope_posture_equalises_the_vertical_loads(run, theta):
     adaptive = run(f'slope_{theta}')
-    nominal = run(f'slope_{theta}', '--posture-control', 'nominal')
+    baseline = run(f'slope_{theta}', '--posture-control', BASELINE[theta])
     _no_nan_and_complete(adaptive)
-    _no_nan_and_complete(nominal)
+    _no_nan_and_complete(baseline)
     assert adaptive['load_max_deviation'] <= 0.10, adaptive['mean_loads_n']
-    assert adaptive['load_spread'] < nominal['load_spread'], (
-        adaptive['mean_loads_n'], nominal['mean_loads_n'])
-    assert not adaptive['tipped_over'] and not nominal['tipped_over']
+    assert adaptive['load_spread'] < baseline['load_spread'], (
+        adaptive['mean_loads_n'], baseline['mean_loads_n'])
+    assert not adaptive['tipped_over'] and not baseline['tipped_over']
     # the slope posture keeps the platform's roll at zero (the loads' left-right balance)
     assert adaptive['roll_error_rms_deg'] < 1.0
 
