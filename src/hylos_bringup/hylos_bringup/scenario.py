@@ -362,8 +362,10 @@ def node_parameters(scenario: Scenario) -> dict[str, dict]:
     """Per node, the parameters set on top of hylos.yaml (``-p name:=value``)."""
     params = {name: {'use_sim_time': True} for name in NODES}
     bridge = params['sim_bridge']
-    bridge.update({'mode': 'lockstep', 'terrain.type': scenario.terrain.kind,
-                   'seed': scenario.seed, 'gui': scenario.gui,
+    # The recorder subscribes to ground_truth/odom: the bridge holds t_0 until it listens.
+    bridge.update({'mode': 'lockstep', 'startup_observers': 1,
+                   'terrain.type': scenario.terrain.kind, 'seed': scenario.seed,
+                   'gui': scenario.gui,
                    'start.x': scenario.start[0], 'start.y': scenario.start[1],
                    'start.yaw': scenario.start[2]})
     for key, value in terrain_parameters(scenario.terrain, scenario.seed).items():

@@ -143,6 +143,7 @@ class SimBridge(SuiteNode):
         self.period_ns = int(round(NANO / p['control_rate']))
         self.start_ns = int(round(p['start_time'] * NANO))
         self.k = 0
+        self.startup_observers = int(self.get_parameter('startup_observers').value)
         self.odom_frame, self.base_frame = p['odom_frame'], p['base_frame']
         self.yaw_known = p['imu_yaw_known']
         self.noise = p['noise']
@@ -177,6 +178,7 @@ class SimBridge(SuiteNode):
         self._recent_problem = False
         self._log_times = {}
         self._started = self.mode == 'realtime'
+        self._first_command = False   # lockstep: t_0 answered, waiting for the observers
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall_start = time.monotonic()
         self._published_at = time.monotonic()
@@ -224,6 +226,9 @@ class SimBridge(SuiteNode):
           read_only=False, ranges=(0.01, 60))
         d('startup_timeout', 60.0, 'lockstep: wall seconds to hold t_0 for a first command',
           read_only=False, ranges=(0.1, 3600))
+        d('startup_observers', 0, 'lockstep: also hold t_0 until ground_truth/odom has this '
+          'many matched subscriptions (a recorder), so no run starts before it is heard',
+          integer_range=(0, 16))
         d('command_timeout', 0.5, 'realtime: simulated seconds after which a command is '
           'stale and the legs and wheels stop', read_only=False, ranges=(0.01, 60))
         d('diagnostics_period', 1.0, 'simulated seconds between diagnostics',
@@ -492,8 +497,14 @@ class SimBridge(SuiteNode):
         self._last_command_ns = stamp
         self._accepted += 1
         if self.mode == 'lockstep':
+            if not self._started and not self._observed():
+                self._first_command = True   # applied once the observers listen
+                return
             self._started = True
             self._advance()
+
+    def _observed(self) -> bool:
+        return self.pub_odom.get_subscription_count() >= self.startup_observers
 
     def _on_timer(self) -> None:
         now = time.monotonic()
@@ -505,7 +516,12 @@ class SimBridge(SuiteNode):
             self._advance()
             return
         if not self._started:
-            if now - self._wall_start > self._timeouts['startup_timeout']:
+            if self._first_command and self._observed():
+                # Publish t_0 once more so the observers record it, then go.
+                self._publish_messages()
+                self._started = True
+                self._advance()
+            elif now - self._wall_start > self._timeouts['startup_timeout']:
                 self._throttled('startup', 'no joint_commands stamped t_0 within '
                                 f'startup_timeout {self._timeouts["startup_timeout"]:g} s: '
                                 'stepping on with the zero command')

@@ -282,3 +282,26 @@ def test_realtime_mode_paces_with_the_wall_clock_and_stops_on_stale_commands(
         rover.received['joint_states'][-1][1].velocity[3]) < 0.05, 3.0)
     executor.remove_node(rover)
     rover.destroy_node()
+
+
+def test_lockstep_start_waits_for_the_observers_of_ground_truth(ros, start_bridge):
+    """With startup_observers = 2 the answered t_0 is held until a second subscriber of
+    ground_truth/odom (a recorder) listens, and that subscriber hears t_0 itself."""
+    context, executor = ros
+    bridge = start_bridge(startup_observers=2)
+    rover = Rover(context)
+    executor.add_node(rover)
+    assert spin_until(executor, rover.all_connected, 20.0), bridge.log_tail()
+    rover.answering = True
+    rover.answer(0)
+    spin_until(executor, lambda: False, 0.5)
+    assert rover.last_stamp() == 0
+    heard = []
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    rover.create_subscription(Odometry, 'ground_truth/odom',
+                              lambda m: heard.append(_ns(m.header.stamp)), qos)
+    assert spin_until(executor, lambda: rover.last_stamp() >= 5 * PERIOD, 10.0), \
+        bridge.log_tail()
+    assert heard and heard[0] == 0
+    executor.remove_node(rover)
+    rover.destroy_node()
