@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+from hylos_posture.model.contact import contact_points, wheel_plane_normals
 from hylos_posture.model.geometry import load_default_geometry
 from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.leg import wheel_axes, wheel_centres
 from hylos_posture.model.posture import (
     average_contact_plane,
     direct_kinematics,
@@ -139,3 +141,86 @@ def test_state_velocity_follows_the_plane_and_moves_g_along_its_normal():
     np.testing.assert_allclose(xi_dot[6:], rate[3:])
     with pytest.raises(ValueError, match='unit'):
         state_velocity(c, 2 * normal, [0, 0], 0.0, rate)
+
+
+def _reference_plane(points):
+    centroid = points.mean(axis=0)
+    normal = np.linalg.svd(points - centroid)[2][2]
+    return centroid, (normal if normal[2] >= 0.0 else -normal)
+
+
+def _reference_direct_kinematics(roll, pitch, alpha, beta, gamma):
+    """The direct model written with numpy and the SVD plane, as it was before the
+    float fast path: the fast path must reproduce it."""
+    centres = wheel_centres(GEOMETRY, alpha, beta)
+    axes = wheel_axes(alpha, beta, gamma)
+    rotation = rotation_matrix(roll, pitch)
+    normal = rotation.T[:, 2]
+    for iterations in range(1, 21):  # noqa: B007
+        points = centres - GEOMETRY.wheel_radius * wheel_plane_normals(axes, normal)
+        new_normal = _reference_plane(points)[1]
+        moved = np.max(np.abs(new_normal - normal))
+        normal = new_normal
+        if moved <= 1e-10:
+            break
+    points = contact_points(GEOMETRY, centres, axes, normal)
+    centroid, normal = _reference_plane(points)
+    world = rotation @ normal
+    eta = np.arctan2(np.hypot(world[0], world[1]), world[2])
+    heading = rotation[:, 0] - (rotation[:, 0] @ world) * world
+    uphill = np.array([0.0, 0.0, 1.0]) - world[2] * world
+    theta = np.arctan2(world @ np.cross(uphill, heading), uphill @ heading)
+    posture = np.concatenate(([roll, pitch, -normal @ centroid], centres[:, 0]))
+    return posture, points, centroid, normal, eta, theta, iterations
+
+
+def test_direct_kinematics_fast_path_equals_the_reference():
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        roll, pitch = rng.uniform(-0.5, 0.5, size=2)
+        alpha = np.array(GEOMETRY.alpha_nominal) + rng.uniform(-0.4, 0.4, size=4)
+        beta = np.array(GEOMETRY.beta_nominal) + rng.uniform(-0.4, 0.4, size=4)
+        gamma = rng.uniform(-0.8, 0.8, size=4) * rng.integers(0, 2)
+        estimate = direct_kinematics(GEOMETRY, roll, pitch, alpha, beta, gamma)
+        posture, points, centroid, normal, eta, theta, iterations = (
+            _reference_direct_kinematics(roll, pitch, alpha, beta, gamma))
+        np.testing.assert_allclose(estimate.posture, posture, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(estimate.contact_points, points, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(estimate.plane_centroid, centroid, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(estimate.plane_normal, normal, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(estimate.normals, np.tile(normal, (4, 1)), rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(estimate.centres, wheel_centres(GEOMETRY, alpha, beta),
+                                   rtol=0, atol=1e-12)
+        assert estimate.eta_s == pytest.approx(eta, abs=1e-12)
+        assert estimate.theta_s == pytest.approx(theta, abs=1e-12)
+        assert estimate.iterations == iterations
+
+
+def test_average_contact_plane_equals_the_svd_fit():
+    rng = np.random.default_rng(3)
+    for spread in (1.0, 0.1, 1e-2, 1e-3, 1e-6):
+        for _ in range(100):
+            # Points around a line: the smaller the spread, the closer lambda_2 to 0 (the
+            # SVD branch); 3-d noise also brings lambda_2 close to lambda_3.
+            count = rng.integers(3, 7)
+            line = rng.normal(size=3) * rng.normal(size=count)[:, None]
+            points = line + spread * rng.normal(size=(count, 3)) + rng.normal(size=3)
+            centroid, normal = average_contact_plane(points)
+            expected_centroid, expected_normal = _reference_plane(points)
+            np.testing.assert_allclose(centroid, expected_centroid, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(normal, expected_normal, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match='finite'):
+        average_contact_plane([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, np.nan, 0.0]])
+
+
+def test_direct_kinematics_rejects_bad_input():
+    alpha, beta = GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal
+    with pytest.raises(ValueError, match='shape'):
+        direct_kinematics(GEOMETRY, 0.0, 0.0, alpha[:3], beta)
+    with pytest.raises(ValueError, match='finite'):
+        direct_kinematics(GEOMETRY, 0.0, 0.0, alpha, np.full(4, np.nan))
+    with pytest.raises(ValueError, match='finite'):
+        direct_kinematics(GEOMETRY, np.inf, 0.0, alpha, beta)
+    with pytest.raises(ValueError, match='gamma'):
+        direct_kinematics(GEOMETRY, 0.0, 0.0, alpha, beta, [0.0, 0.0, np.nan, 0.0])

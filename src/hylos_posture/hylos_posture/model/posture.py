@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import contact_points, validate_normals, wheel_plane_normals
+from .contact import PARALLEL_TOLERANCE, contact_points, validate_normals
 from .kinematics import Configuration
 from .leg import wheel_axes, wheel_centres
 from .rotations import rotation_matrix
@@ -30,12 +30,78 @@ def average_contact_plane(points) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f'points must have shape (k>=3, 3), got {points.shape}')
     if not np.all(np.isfinite(points)):
         raise ValueError('contact points must be finite')
-    centroid = points.mean(axis=0)
-    _, singular, vt = np.linalg.svd(points - centroid)
+    centroid, normal = _plane_fit(points.tolist())
+    return np.array(centroid), np.array(normal)
+
+
+def _svd_plane(points: list) -> tuple[tuple, tuple]:
+    array = np.array(points)
+    centroid = array.mean(axis=0)
+    _, singular, vt = np.linalg.svd(array - centroid)
     if singular[1] < 1e-9:
         raise ValueError('contact points are collinear: no contact plane')
-    normal = vt[2]
-    return centroid, (normal if normal[2] >= 0.0 else -normal)
+    normal = vt[2] if vt[2][2] >= 0.0 else -vt[2]
+    return tuple(centroid.tolist()), tuple(normal.tolist())
+
+
+def _plane_fit(points: list) -> tuple[tuple, tuple]:
+    """The plane of :func:`average_contact_plane` from finite (x, y, z) tuples.
+
+    The normal is the eigenvector of the smallest eigenvalue lambda_3 of the scatter
+    matrix C: lambda_3 by Newton on det(C - lambda I) from 0 (monotone: the roots are all
+    >= 0), the vector as the largest cross product of two rows of C - lambda_3 I. This
+    runs twice per fixed-point step of the direct model, where numpy's SVD on 12 numbers
+    costs several times the arithmetic. When lambda_2 is close to 0 or to lambda_3 the
+    plane is ill-conditioned and the SVD (:func:`_svd_plane`) decides instead.
+    """
+    count = len(points)
+    cx = sum(p[0] for p in points) / count
+    cy = sum(p[1] for p in points) / count
+    cz = sum(p[2] for p in points) / count
+    sxx = sxy = sxz = syy = syz = szz = 0.0
+    for x, y, z in points:
+        x, y, z = x - cx, y - cy, z - cz
+        sxx += x * x
+        sxy += x * y
+        sxz += x * z
+        syy += y * y
+        syz += y * z
+        szz += z * z
+    trace = sxx + syy + szz
+    # Newton on det(C - lambda I) from 0, evaluated on the shifted matrix: its rounding is
+    # then ~ eps |C| (lambda_1 - lambda)(lambda_2 - lambda), so lambda_3 is found to
+    # ~ eps |C|, as a Rayleigh quotient would be, rather than ~ eps |C| lambda_1 / lambda_2
+    # from the characteristic polynomial's coefficients.
+    # Nearly collinear points (lambda_2 lambda_1 ~ sum of the principal minors below
+    # ~ 1e-3 trace^2) are left to the SVD: there Newton would follow rounding noise.
+    if not ((syy * szz - syz * syz) + (sxx * szz - sxz * sxz) + (sxx * syy - sxy * sxy) >
+            1e-3 * trace * trace):
+        return _svd_plane(points)
+    lam = 0.0
+    for _ in range(50):
+        a, b, c = sxx - lam, syy - lam, szz - lam
+        minor_x, minor_y, minor_z = b * c - syz * syz, a * c - sxz * sxz, a * b - sxy * sxy
+        value = a * minor_x - sxy * (sxy * c - syz * sxz) + sxz * (sxy * syz - b * sxz)
+        slope = minor_x + minor_y + minor_z  # -d/d lambda det(C - lambda I)
+        if not slope > 0.0:
+            break
+        step = value / slope
+        if not step > 1e-17 * trace:  # also stops on a rounding-negative det at lambda = 0
+            break
+        lam += step
+    row_x, row_y, row_z = (sxx - lam, sxy, sxz), (sxy, syy - lam, syz), (sxz, syz, szz - lam)
+    best, normal = -1.0, (0.0, 0.0, 1.0)
+    for a, b in ((row_x, row_y), (row_x, row_z), (row_y, row_z)):
+        v = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+        size = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        if size > best:
+            best, normal = size, v
+    # sqrt(best) ~ (lambda_1 - lambda_3)(lambda_2 - lambda_3) and the vector is off by
+    # ~ eps trace / (lambda_2 - lambda_3): below a gap of 1e-2 trace the SVD is used.
+    if not best > 1e-4 * trace ** 4:
+        return _svd_plane(points)
+    scale = 1.0 / math.sqrt(best) if normal[2] >= 0.0 else -1.0 / math.sqrt(best)
+    return (cx, cy, cz), (normal[0] * scale, normal[1] * scale, normal[2] * scale)
 
 
 def slope_angles(plane_normal, roll: float, pitch: float) -> tuple[float, float]:
@@ -45,19 +111,27 @@ def slope_angles(plane_normal, roll: float, pitch: float) -> tuple[float, float]
     its normal, from the up-slope direction to the platform's x_p axis projected on the
     plane (0: facing up the slope, pi/2: up-slope on the right). 0 on level ground.
     """
-    normal = validate_normals(plane_normal)[0]
-    rotation = rotation_matrix(roll, pitch)
-    world = rotation @ normal
-    eta = math.atan2(math.hypot(world[0], world[1]), world[2])
-    heading = rotation[:, 0] - (rotation[:, 0] @ world) * world
-    uphill = Z_0 - world[2] * world
-    if np.linalg.norm(uphill) < 1e-12 or np.linalg.norm(heading) < 1e-12:
+    nx, ny, nz = validate_normals(plane_normal)[0].tolist()
+    return _slope_angles(nx, ny, nz, math.cos(roll), math.sin(roll), math.cos(pitch),
+                         math.sin(pitch))
+
+
+def _slope_angles(nx, ny, nz, cr, sr, cp, sp) -> tuple[float, float]:
+    # world = R(roll, pitch) n and the heading x' = R x_p = (cp, 0, -sp) projected on the
+    # plane; plain floats, numpy on 3-vectors costs more than the arithmetic.
+    wx = cp * nx + sp * sr * ny + sp * cr * nz
+    wy = cr * ny - sr * nz
+    wz = -sp * nx + cp * sr * ny + cp * cr * nz
+    eta = math.atan2(math.hypot(wx, wy), wz)
+    along = cp * wx - sp * wz
+    hx, hy, hz = cp - along * wx, -along * wy, -sp - along * wz
+    ux, uy, uz = -wz * wx, -wz * wy, 1.0 - wz * wz
+    if math.sqrt(ux * ux + uy * uy + uz * uz) < 1e-12 or \
+            math.sqrt(hx * hx + hy * hy + hz * hz) < 1e-12:
         return eta, 0.0
-    # N . (u x x'), written out: np.cross costs more than the whole rest here.
-    triple = (world[0] * (uphill[1] * heading[2] - uphill[2] * heading[1]) +
-              world[1] * (uphill[2] * heading[0] - uphill[0] * heading[2]) +
-              world[2] * (uphill[0] * heading[1] - uphill[1] * heading[0]))
-    return eta, math.atan2(triple, uphill @ heading)
+    # N . (u x x')
+    triple = (wx * (uy * hz - uz * hy) + wy * (uz * hx - ux * hz) + wz * (ux * hy - uy * hx))
+    return eta, math.atan2(triple, ux * hx + uy * hy + uz * hz)
 
 
 def longitudinal_slope(eta_s: float, theta_s: float) -> float:
@@ -91,25 +165,81 @@ def direct_kinematics(geometry, roll, pitch, alpha, beta, gamma=None, *,
     """pi from the inclinometer (roll, pitch) and the joint encoders (sec. 4.4).
 
     The rim contact points depend on the normals, which are taken as the average contact
-    plane's normal: a fixed point started from the gravity vertical R^T z_0.
+    plane's normal: a fixed point started from the gravity vertical R^T z_0, stopped when
+    no component of the normal moves by more than tolerance; the estimate is the plane of
+    the contact points of that normal.
+
+    This runs on every joint_states message, so it works on Python floats per leg (as
+    :mod:`.inverse_velocity` does): r_i (eq. 20), y_i, the rim points p_i = r_i - r m_i
+    and the plane fit of :func:`average_contact_plane`, with the input checked once.
     """
-    gamma = np.zeros(4) if gamma is None else gamma
-    centres = wheel_centres(geometry, alpha, beta)
-    axes = wheel_axes(alpha, beta, gamma)
-    normal = rotation_matrix(roll, pitch).T @ Z_0
+    alpha, beta, gamma = _leg_lists(alpha, beta, gamma)
+    roll, pitch = float(roll), float(pitch)
+    if not math.isfinite(roll + pitch):
+        raise ValueError(f'roll and pitch must be finite, got {roll!r}, {pitch!r}')
+    if max_iterations < 1:
+        raise ValueError(f'max_iterations must be >= 1, got {max_iterations}')
+    l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
+    centres, axes = [], []
+    for (hx, hy, hz), a, b, g in zip(geometry.hips.tolist(), alpha, beta, gamma,
+                                     strict=True):
+        sab, cab, sg = math.sin(a + b), math.cos(a + b), math.sin(g)
+        centres.append((hx + (l1 * math.cos(a) + l2 * cab), hy,
+                        hz + (l1 * math.sin(a) + l2 * sab)))
+        axes.append((sg * sab, math.cos(g), -sg * cab))
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    normal = (-sp, cp * sr, cp * cr)
     for iterations in range(1, max_iterations + 1):  # noqa: B007
-        points = centres - geometry.wheel_radius * wheel_plane_normals(axes, normal)
-        centroid, new_normal = average_contact_plane(points)
-        moved = float(np.max(np.abs(new_normal - normal)))
+        _, new_normal = _plane_fit(_rim_points(centres, axes, normal, radius))
+        moved = max(abs(new_normal[0] - normal[0]), abs(new_normal[1] - normal[1]),
+                    abs(new_normal[2] - normal[2]))
         normal = new_normal
         if moved <= tolerance:
             break
-    points = contact_points(geometry, centres, axes, normal)
-    centroid, normal = average_contact_plane(points)
-    eta, theta = slope_angles(normal, roll, pitch)
-    posture = np.concatenate(([roll, pitch, -normal @ centroid], centres[:, 0]))
-    return PostureEstimate(posture, points, centroid, normal, eta, theta,
-                           np.tile(normal, (4, 1)), centres, iterations)
+    points = _rim_points(centres, axes, normal, radius)
+    centroid, normal = _plane_fit(points)
+    eta, theta = _slope_angles(*normal, cr, sr, cp, sp)
+    offset = -(normal[0] * centroid[0] + normal[1] * centroid[1] + normal[2] * centroid[2])
+    posture = np.array([roll, pitch, offset] + [centre[0] for centre in centres])
+    return PostureEstimate(posture, np.array(points), np.array(centroid), np.array(normal),
+                           eta, theta, np.array([normal] * 4), np.array(centres), iterations)
+
+
+def _leg_lists(alpha, beta, gamma) -> tuple[list, list, list]:
+    alpha = np.asarray(alpha, dtype=float)
+    beta = np.asarray(beta, dtype=float)
+    if alpha.shape != (4,) or beta.shape != (4,):
+        raise ValueError(f'alpha and beta must have shape (4,), got {alpha.shape}, '
+                         f'{beta.shape}')
+    alpha, beta = alpha.tolist(), beta.tolist()
+    # A sum is finite exactly when every term is.
+    if not math.isfinite(sum(alpha) + sum(beta)):
+        raise ValueError('alpha and beta must be finite')
+    if gamma is None:
+        return alpha, beta, [0.0] * 4
+    array = np.asarray(gamma, dtype=float)
+    if array.shape != (4,) or not math.isfinite(sum(array.tolist())):
+        raise ValueError(f'gamma must be 4 finite angles, got {gamma!r}')
+    return alpha, beta, array.tolist()
+
+
+def _rim_points(centres, axes, normal, radius) -> list:
+    """p_i = r_i - r m_i with m_i the normal projected on the wheel plane (contact.py)."""
+    nx, ny, nz = normal
+    points, flat = [], []
+    for leg, ((cx, cy, cz), (yx, yy, yz)) in enumerate(zip(centres, axes, strict=True)):
+        along = nx * yx + ny * yy + nz * yz
+        mx, my, mz = nx - along * yx, ny - along * yy, nz - along * yz
+        norm = math.sqrt(mx * mx + my * my + mz * mz)
+        if norm < PARALLEL_TOLERANCE:
+            flat.append(leg)
+            continue
+        mx, my, mz = mx / norm, my / norm, mz / norm
+        points.append((cx - radius * mx, cy - radius * my, cz - radius * mz))
+    if flat:
+        raise ValueError(f'wheel axis parallel to the contact normal (wheel lying flat) on '
+                         f'legs {flat}')
+    return points
 
 
 @dataclass(frozen=True, eq=False)
