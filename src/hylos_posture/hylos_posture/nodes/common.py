@@ -229,6 +229,35 @@ class SuiteNode(Node):
             self._deferred.popleft()()
 
 
+def answered_before(stamp: int, last: int | None, republish: Callable[[], None],
+                    diagnostics: 'Diagnostics', topic: str) -> bool:
+    """Whether ``stamp`` (ns) was answered already. A repeat of the last answered stamp
+    (the lock-step bridge republishing t_0 while it holds) gets the same answer again
+    through ``republish``; an older stamp is rejected as out of order."""
+    if last is None or stamp > last:
+        return False
+    if stamp == last:
+        republish()
+    else:
+        diagnostics.reject('out_of_order', f'{topic} stamp {stamp} ns')
+    return True
+
+
+def store_contact_force(buffer: 'StampedBuffer', leg: str, msg, diagnostics: 'Diagnostics'
+                        ) -> bool:
+    """Put the force of a ``contact_forces/<leg>`` WrenchStamped in ``buffer`` by stamp;
+    False (and a rejection in diagnostics) when it is non-finite or out of order."""
+    f = msg.wrench.force
+    force = np.array([f.x, f.y, f.z])
+    if not np.isfinite(force).all():
+        diagnostics.reject('bad_contact_force', f'{leg}: non-finite')
+        return False
+    if not buffer.add(stamp_ns(msg.header.stamp), force):
+        diagnostics.reject('out_of_order', f'contact_forces/{leg} stamp')
+        return False
+    return True
+
+
 class LeanExecutor(SingleThreadedExecutor):
     """A single-threaded executor with less work per message than rclpy's.
 

@@ -55,6 +55,7 @@ from hylos_posture.nodes.common import (
     StampedBuffer,
     SuiteNode,
     all_finite,
+    answered_before,
     declare_geometry,
     finite_number,
     one_of,
@@ -62,6 +63,7 @@ from hylos_posture.nodes.common import (
     run_nodes,
     set_stamp,
     stamp_ns,
+    store_contact_force,
 )
 
 NAN = float('nan')
@@ -339,13 +341,7 @@ class InverseVelocitySolver(SuiteNode):
             self._process()
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
-        f = msg.wrench.force
-        force = np.array([f.x, f.y, f.z])
-        if not np.isfinite(force).all():
-            self.diagnostics.reject('bad_contact_force', f'{LEGS[leg]}: non-finite')
-            return
-        if not self._forces[leg].add(stamp_ns(msg.header.stamp), force):
-            self.diagnostics.reject('out_of_order', f'contact_forces/{LEGS[leg]} stamp')
+        if not store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics):
             return
         if self._pending and self.core.contact_force_gain > 0.0:
             self._process()
@@ -377,11 +373,9 @@ class InverseVelocitySolver(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_posture_rate', str(error))
             return
-        if self._last_solved is not None and stamp <= self._last_solved:
-            if stamp == self._last_solved:  # a lock-step repeat: same input, same answer
-                self.command_pub.publish(self._writer.msg)
-            else:
-                self.diagnostics.reject('out_of_order', f'posture_rate stamp {stamp} ns')
+        if answered_before(stamp, self._last_solved,
+                           lambda: self.command_pub.publish(self._writer.msg),
+                           self.diagnostics, 'posture_rate'):
             return
         self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
         self._pending[stamp] = (msg.header.stamp, target, rate)

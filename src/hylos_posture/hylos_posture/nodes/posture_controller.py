@@ -30,6 +30,7 @@ from hylos_posture.nodes.common import (
     StampedBuffer,
     SuiteNode,
     all_finite,
+    answered_before,
     declare_geometry,
     finite_number,
     finite_vector,
@@ -199,11 +200,9 @@ class PostureController(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_posture', str(error))
             return
-        if self._last_stamp is not None and stamp <= self._last_stamp:
-            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
-                self.rate_pub.publish(self._writer.msg)
-            else:
-                self.diagnostics.reject('out_of_order', f'posture stamp {stamp} ns')
+        if answered_before(stamp, self._last_stamp,
+                           lambda: self.rate_pub.publish(self._writer.msg), self.diagnostics,
+                           'posture'):
             return
         self._pending[stamp] = (msg.header.stamp, posture)
         if len(self._pending) > 8:

@@ -37,11 +37,13 @@ from hylos_posture.nodes.common import (
     StampedBuffer,
     SuiteNode,
     all_finite,
+    answered_before,
     declare_geometry,
     finite_number,
     plane_quaternion,
     run_nodes,
     stamp_ns,
+    store_contact_force,
 )
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
@@ -249,15 +251,8 @@ class StateEstimator(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_joint_states', str(error))
             return
-        if self._last_stamp is not None and stamp <= self._last_stamp:
-            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
-                self.run_deferred()
-                self.plane_pub.publish(self._plane)
-                self.posture_pub.publish(self._posture_writer.msg)
-                self.odom_pub.publish(self._odom)
-                self.stability_pub.publish(self._stability_writer.msg)
-            else:
-                self.diagnostics.reject('out_of_order', f'joint_states stamp {stamp} ns')
+        if answered_before(stamp, self._last_stamp, self._republish, self.diagnostics,
+                           'joint_states'):
             return
         self._pending[stamp] = (msg.header.stamp, position, velocity)
         if len(self._pending) > 8:
@@ -285,16 +280,16 @@ class StateEstimator(SuiteNode):
             self._process()
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
-        f = msg.wrench.force
-        force = np.array([f.x, f.y, f.z])
-        if not np.isfinite(force).all():
-            self.diagnostics.reject('bad_contact_force', f'{LEGS[leg]}: non-finite')
-            return
-        if not self._forces[leg].add(stamp_ns(msg.header.stamp), force):
-            self.diagnostics.reject('out_of_order', f'contact_forces/{LEGS[leg]} stamp')
-            return
-        if self._pending:
+        if store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics) \
+                and self._pending:
             self._process()
+
+    def _republish(self) -> None:
+        self.run_deferred()
+        self.plane_pub.publish(self._plane)
+        self.posture_pub.publish(self._posture_writer.msg)
+        self.odom_pub.publish(self._odom)
+        self.stability_pub.publish(self._stability_writer.msg)
 
     def _process(self) -> None:
         """Estimate every pending stamp whose imu (and forces) are in, oldest first."""

@@ -30,6 +30,7 @@ from hylos_posture.nodes.common import (
     JointStateWriter,
     ParameterTable,
     SuiteNode,
+    answered_before,
     finite_number,
     finite_vector,
     one_of,
@@ -255,6 +256,10 @@ class TrajectoryController(SuiteNode):
             self.get_logger().info(f'tracking a path of {len(path.times)} poses, '
                                    f'{path.times[-1] - path.times[0]:.2f} s')
 
+    def _republish(self) -> None:
+        self.cmd_pub.publish(self._cmd)
+        self.error_pub.publish(self._errors.msg)
+
     def _on_odom(self, msg: Odometry) -> None:
         stamp = stamp_ns(msg.header.stamp)
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
@@ -267,12 +272,8 @@ class TrajectoryController(SuiteNode):
         if not np.isfinite(pose).all():
             self.diagnostics.reject('bad_odom', 'non-finite pose')
             return
-        if self._last_stamp is not None and stamp <= self._last_stamp:
-            if stamp == self._last_stamp:  # a lock-step repeat: same input, same answer
-                self.cmd_pub.publish(self._cmd)
-                self.error_pub.publish(self._errors.msg)
-            else:
-                self.diagnostics.reject('out_of_order', f'odom stamp {stamp} ns')
+        if answered_before(stamp, self._last_stamp, self._republish, self.diagnostics,
+                           'odom'):
             return
         if self._untimed is not None and self.core.path is None:
             self.core.set_path(ReferencePath.timed(stamp * 1e-9, *self._untimed,
