@@ -1,9 +1,13 @@
 """Every ROS process started under pytest keeps DDS on loopback, in a domain of its own
-(DESIGN.md section 8): this pytest process leases one for its in-process tests."""
+(docs/design.md, "Set-up and tests"): this pytest process leases one for its in-process tests."""
 
 import os
+import sys
 
-from hylos_bringup.ros_env import lease_domain_id
+# Test support (rigs, probes) lives outside the production packages, in test/support.
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), 'test', 'support'))
+
+from hylos_bringup.ros_env import lease_domain_id  # noqa: E402
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)

@@ -18,7 +18,7 @@ import sys
 import time
 
 import numpy as np
-from hylos_posture.model.geometry import load_default_geometry
+from hylos_description.geometry import load_default_geometry
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.sampling import random_configuration, random_xi_dot

@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from hylos_posture.nodes.common import LeanExecutor
-from hylos_posture.nodes.harness import ProbeRig, spin_until
+from hylos_common.node import LeanExecutor
+from hylos_testing.harness import ProbeRig, spin_until
 
 SETUPS = {
     'separate processes': (('state_estimator', 'posture_controller',

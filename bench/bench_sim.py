@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'src' / 'hylos_bringup' / 'config' / 'hylos.yaml'
+CONFIG = ROOT / 'src' / 'hylos_bringup' / 'config' / 'nodes.yaml'
 
 
 def bench_world(terrain_name: str, physics_rate: float, sim_seconds: float) -> float:

@@ -6,7 +6,7 @@ import pytest
 from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'src' / 'hylos_bringup' / 'config' / 'hylos.yaml'
+CONFIG = ROOT / 'src' / 'hylos_bringup' / 'config' / 'nodes.yaml'
 
 
 @pytest.fixture
@@ -19,7 +19,7 @@ def ros_domain(tmp_path):
 
 @pytest.fixture
 def launch(ros_domain, tmp_path):
-    """launch(package, executable, *ros_args) starts an installed node with hylos.yaml in
+    """launch(package, executable, *ros_args) starts an installed node with nodes.yaml in
     its own process; all are stopped (by pid) at teardown."""
     _, env = ros_domain
     started = []

@@ -69,7 +69,7 @@ def test_parameter_files_and_arguments(name):
     tree = _tree(name)
     strings = _string_constants(tree)
     yaml_files = {s for s in strings if s.endswith('.yaml')}
-    assert yaml_files == {'hylos.yaml'}
+    assert yaml_files == {'nodes.yaml'}
     for f in yaml_files:
         assert (ROOT / 'src' / 'hylos_bringup' / 'config' / f).is_file()
         assert (ROOT / 'install' / 'hylos_bringup' / 'share' / 'hylos_bringup' / 'config'

@@ -1,5 +1,5 @@
 """Topic level: state_estimator, posture_controller and inverse_velocity_solver as
-installed executables, each in its own process with hylos.yaml; this test plays the robot
+installed executables, each in its own process with nodes.yaml; this test plays the robot
 (lock-step: sensors stamped t_k, wait for joint_commands stamped t_k).
 
 The three processes start once for the module; each test sets the parameters it needs
@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from hylos_posture.model.geometry import JOINT_NAMES, default_config_path, load_default_geometry
+from hylos_description.geometry import JOINT_NAMES, load_default_geometry
 from hylos_posture.model.inverse_velocity import joint_rates_from_u
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.posture import (
@@ -22,16 +22,18 @@ from hylos_posture.model.posture import (
 )
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.model.velocity import slip_velocity
-from hylos_posture.nodes.harness import ProbeRig, command_arrays, spin_until
+from hylos_testing.harness import ProbeRig, command_arrays, spin_until
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+
+from hylos_bringup.config import config_path
 
 pytestmark = pytest.mark.topic
 
 GEOMETRY = load_default_geometry()
 R = GEOMETRY.wheel_radius
 NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
-with open(default_config_path(), encoding='utf-8') as _stream:
+with open(config_path('nodes.yaml'), encoding='utf-8') as _stream:
     CONTROLLER = yaml.safe_load(_stream)['posture_controller']['ros__parameters']
 
 

@@ -8,10 +8,11 @@ import time
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
-from hylos_posture.model.geometry import POSTURE_NAMES, load_default_geometry
+from hylos_common.messages import set_stamp
+from hylos_description.geometry import POSTURE_NAMES, load_default_geometry
 from hylos_posture.model.posture import direct_kinematics
-from hylos_posture.nodes.common import plane_quaternion, set_stamp
-from hylos_posture.nodes.harness import ProbeRig, command_arrays, spin_until
+from hylos_posture.nodes.common import plane_quaternion
+from hylos_testing.harness import ProbeRig, command_arrays, spin_until
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.topic

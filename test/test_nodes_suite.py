@@ -5,8 +5,8 @@ import time
 
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import load_default_geometry
-from hylos_posture.nodes.harness import ProbeRig, command_arrays, spin_until
+from hylos_description.geometry import load_default_geometry
+from hylos_testing.harness import ProbeRig, command_arrays, spin_until
 
 pytestmark = pytest.mark.topic
 

@@ -8,8 +8,8 @@ import time
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
-from hylos_posture.nodes.common import set_stamp
-from hylos_posture.nodes.harness import ProbeRig, spin_until
+from hylos_common.messages import set_stamp
+from hylos_testing.harness import ProbeRig, spin_until
 from nav_msgs.msg import Odometry, Path
 from rclpy.parameter import Parameter
 

@@ -107,9 +107,9 @@ def test_node_parameters_reach_each_node_and_strings_are_quoted():
     assert all(p['use_sim_time'] is True for p in params.values())
     assert params['posture_controller']['mode'] == 'off'
     assert params['sim_bridge']['mode'] == 'lockstep'
-    args = ros_arguments('posture_controller', params['posture_controller'], 'hylos.yaml')
-    assert args[:3] == ['--ros-args', '--params-file', 'hylos.yaml']
-    # rcl reads an unquoted `off` as a boolean; a plain -p would lose to hylos.yaml's
+    args = ros_arguments('posture_controller', params['posture_controller'], 'nodes.yaml')
+    assert args[:3] == ['--ros-args', '--params-file', 'nodes.yaml']
+    # rcl reads an unquoted `off` as a boolean; a plain -p would lose to nodes.yaml's
     # posture_controller section
     assert 'posture_controller:mode:="off"' in args
     assert 'posture_controller:use_sim_time:=true' in args

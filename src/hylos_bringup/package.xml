@@ -7,10 +7,21 @@
   <maintainer email="hylos@example.com">Hylos posture suite maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>hylos_description</exec_depend>
+  <exec_depend>hylos_common</exec_depend>
   <exec_depend>hylos_posture</exec_depend>
   <exec_depend>hylos_sim_bridge</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -19,7 +19,6 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_bridge = hylos_sim_bridge.sim_bridge:main',
-            'generate_urdf = hylos_sim_bridge.urdf:main',
         ],
     },
 )

@@ -254,9 +254,9 @@ def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int =
     model, whole-robot centre of mass, gravity as the net force; the support polygon holds
     the wheels in contact only (fewer than three: margin 0). Evaluated on at most
     ``max_evaluations`` evenly spread steps and held in between."""
-    from hylos_posture.model.geometry import load_default_geometry
+    from hylos_description.geometry import load_default_geometry
+    from hylos_description.rotations import rotation_matrix
     from hylos_posture.model.posture import direct_kinematics
-    from hylos_posture.model.rotations import rotation_matrix
     from hylos_posture.model.stability import force_angle_margin
     from hylos_posture.model.statics import centre_of_mass
 

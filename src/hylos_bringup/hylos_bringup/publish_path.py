@@ -8,12 +8,12 @@ subscribers and the trajectory controller ignores the repeats.
 import sys
 
 import rclpy
-from hylos_posture.nodes.common import QOS
+from hylos_common.messages import QOS
 from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 
-from hylos_bringup.run_scenario import path_message
+from hylos_bringup.reference_path import path_message
 from hylos_bringup.scenario import load_scenario
 
 

@@ -1,7 +1,7 @@
 """``run_scenario``: run one scenario in closed loop and write its results folder.
 
 The bridge and the four control nodes run as separate processes, the installed
-executables ``ros2 run`` starts, each with hylos.yaml and the scenario's overrides, in a
+executables ``ros2 run`` starts, each with nodes.yaml and the scenario's overrides, in a
 ROS domain leased for this run, with the bridge in lock-step (DESIGN.md sec. 5). The
 runner itself only records every topic to an MCAP bag, publishes the planned path and
 watches the simulated clock; when the scenario's duration has passed it stops every
@@ -24,6 +24,8 @@ from pathlib import Path
 
 from hylos_bringup import analysis, plots
 from hylos_bringup.bag import BagWriter, write_metadata
+from hylos_bringup.config import config_path
+from hylos_bringup.reference_path import path_message
 from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
 from hylos_bringup.scenario import (
     Scenario,
@@ -63,19 +65,11 @@ class RunError(RuntimeError):
     """A failure the user gets as one line and a non-zero exit."""
 
 
-def config_file() -> Path:
-    source = Path(__file__).resolve().parents[1] / 'config' / 'hylos.yaml'
-    if source.is_file():
-        return source
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory('hylos_bringup')) / 'config' / 'hylos.yaml'
-
-
 def ros_arguments(node: str, parameters: dict, params_file: Path) -> list[str]:
-    """``--ros-args --params-file hylos.yaml -p node:name:=value ...`` of one node.
+    """``--ros-args --params-file nodes.yaml -p node:name:=value ...`` of one node.
 
     The overrides name the node: a plain ``-p`` goes to ``/**``, which the node's own
-    section of hylos.yaml outranks whatever the order. Strings are quoted: rcl reads
+    section of nodes.yaml outranks whatever the order. Strings are quoted: rcl reads
     ``-p`` values as YAML, where ``off`` is a boolean.
     """
     args = ['--ros-args', '--params-file', str(params_file)]
@@ -148,26 +142,6 @@ class RunState:
     tipped_at: float | None = None
 
 
-def path_message(scenario: Scenario):
-    """The planned path as nav_msgs/Path in odom, pose stamps = absolute sim times."""
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Path as PathMsg
-    reference = reference_trajectory(scenario)
-    msg = PathMsg()
-    msg.header.frame_id = 'odom'
-    for t, x, y, yaw in zip(reference.t, reference.x, reference.y, reference.yaw, strict=True):
-        pose = PoseStamped()
-        pose.header.frame_id = 'odom'
-        sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
-        pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nsec
-        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
-        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
-        msg.poses.append(pose)
-    if msg.poses:
-        msg.header.stamp = msg.poses[0].header.stamp
-    return msg
-
-
 def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
     """Run ``scenario``; returns its results folder. Raises RunError on failure."""
     import rclpy
@@ -179,7 +153,7 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
     from hylos_bringup.recorder import TopicRecorder
 
     validate_terrain(scenario)
-    params_file = config_file()
+    params_file = config_path('nodes.yaml')
     folder = results_folder(output, scenario.name)
     log_dir = folder / 'logs'
     bag = BagWriter(folder / 'bag' / 'bag_0.mcap')

@@ -3,7 +3,7 @@
 A scenario is a YAML file in ``config/scenarios/`` (or any path). Loading validates every
 field and raises ``ValueError`` naming the offending key, so a typo never starts a run.
 :func:`node_parameters` turns a scenario into the ``-p name:=value`` overrides of each
-node on top of hylos.yaml; :func:`reference_trajectory` samples the planned path.
+node on top of nodes.yaml; :func:`reference_trajectory` samples the planned path.
 """
 
 import math
@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
+from hylos_bringup.config import config_path
 
 TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'heightmap')
 SHAPES = ('straight', 's_curve', 'none')
@@ -26,11 +28,7 @@ _TOP_KEYS = {'description', 'duration', 'seed', 'terrain', 'start', 'trajectory'
 
 def scenario_dir() -> Path:
     """config/scenarios in the source tree, else in the installed share folder."""
-    source = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
-    if source.is_dir():
-        return source
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory('hylos_bringup')) / 'config' / 'scenarios'
+    return config_path('scenarios')
 
 
 def available_scenarios() -> list[str]:
@@ -359,7 +357,7 @@ def validate_terrain(scenario: Scenario) -> None:
 
 
 def node_parameters(scenario: Scenario) -> dict[str, dict]:
-    """Per node, the parameters set on top of hylos.yaml (``-p name:=value``)."""
+    """Per node, the parameters set on top of nodes.yaml (``-p name:=value``)."""
     params = {name: {'use_sim_time': True} for name in NODES}
     bridge = params['sim_bridge']
     # The recorder subscribes to ground_truth/odom: the bridge holds t_0 until it listens.

@@ -1,10 +1,10 @@
 """The posture suite for a real Hylos: ``ros2 launch hylos_bringup robot.launch.py``.
 
-Starts the four control nodes only, with hylos.yaml; the robot's driver serves the
+Starts the four control nodes only, with nodes.yaml; the robot's driver serves the
 hardware topics of DESIGN.md section 4 (joint_states, imu, contact_forces/*,
 joint_commands). Arguments: ``namespace``, ``use_sim_time`` (false on hardware),
 ``posture_mode`` (nominal, slope, commanded, off), ``trajectory_mode`` (open_loop,
-closed_loop), ``params_file`` (defaults to the installed hylos.yaml).
+closed_loop), ``params_file`` (defaults to the installed nodes.yaml).
 """
 
 import os
@@ -24,7 +24,7 @@ NODES = (('hylos_posture', 'state_estimator'), ('hylos_posture', 'posture_contro
 
 def generate_launch_description():
     default_params = os.path.join(get_package_share_directory('hylos_bringup'), 'config',
-                                  'hylos.yaml')
+                                  'nodes.yaml')
     namespace = LaunchConfiguration('namespace')
     use_sim_time = ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)
     modes = {
@@ -46,6 +46,6 @@ def generate_launch_description():
         DeclareLaunchArgument('trajectory_mode', default_value='closed_loop',
                               description='open_loop (the paper) or closed_loop'),
         DeclareLaunchArgument('params_file', default_value=default_params,
-                              description='parameter file (hylos.yaml)'),
+                              description='parameter file (nodes.yaml)'),
         *nodes,
     ])

@@ -1,7 +1,7 @@
 """The simulated Hylos and the whole posture suite: ``ros2 launch hylos_bringup sim.launch.py``.
 
 Starts ``sim_bridge`` (PyBullet, lock-step) and the four control nodes, each with
-hylos.yaml and the scenario's overrides (the parameters ``run_scenario`` gives them), plus
+nodes.yaml and the scenario's overrides (the parameters ``run_scenario`` gives them), plus
 ``publish_path`` for the scenario's planned path. Arguments: ``scenario`` (a name in
 config/scenarios or a YAML file), ``gui``, ``namespace``, ``use_sim_time``.
 For recorded, judged runs use ``run_scenario`` instead.
@@ -25,7 +25,7 @@ def _nodes(context):
     from hylos_bringup.scenario import load_scenario, node_parameters
 
     params_file = os.path.join(get_package_share_directory('hylos_bringup'), 'config',
-                               'hylos.yaml')
+                               'nodes.yaml')
     scenario_arg = LaunchConfiguration('scenario').perform(context)
     scenario = load_scenario(scenario_arg).with_overrides(
         gui=LaunchConfiguration('gui').perform(context).lower() == 'true')

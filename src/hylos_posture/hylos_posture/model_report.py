@@ -11,8 +11,8 @@ import math
 import sys
 
 import numpy as np
+from hylos_description.geometry import LEGS, Geometry, load_default_geometry
 
-from hylos_posture.model.geometry import LEGS, Geometry, load_default_geometry
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.mobility import fig7_cases, gruebler_index, mobility_of

@@ -2,16 +2,16 @@
 
 import numpy as np
 import pytest
-from hylos_posture.model.contact import contact_frames, validate_normals
-from hylos_posture.model.geometry import Geometry, load_default_geometry
-from hylos_posture.model.kinematics import Configuration
-from hylos_posture.model.leg import wheel_axes, wheel_centres
-from hylos_posture.model.rotations import (
+from hylos_description.geometry import Geometry, load_default_geometry
+from hylos_description.rotations import (
     quaternion_from_rpy,
     rotation_matrix,
     rpy_from_matrix,
     rpy_from_quaternion,
 )
+from hylos_posture.model.contact import contact_frames, validate_normals
+from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.leg import wheel_axes, wheel_centres
 
 GEOMETRY = load_default_geometry()
 

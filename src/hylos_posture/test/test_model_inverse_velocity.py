@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import load_default_geometry
+from hylos_description.geometry import load_default_geometry
 from hylos_posture.model.inverse_velocity import (
     reduced_matrices,
     s_gamma,

@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
+from hylos_description.geometry import load_default_geometry
+from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.contact import contact_frames, contact_points
-from hylos_posture.model.geometry import load_default_geometry
 from hylos_posture.model.inverse_velocity import wheelbase_jacobian
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.leg import leg_jacobians, steering_axes, wheel_axes, wheel_centres
-from hylos_posture.model.rotations import rotation_matrix, t_phi
+from hylos_posture.model.rotations import t_phi
 from hylos_posture.model.sampling import random_configuration
 from hylos_posture.model.statics import body_centres, leg_weight_forces
 from hylos_posture.model.velocity import (

@@ -2,7 +2,8 @@
 
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import load_default_geometry
+from hylos_description.geometry import load_default_geometry
+from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.leg import steering_axes
 from hylos_posture.model.mobility import (
@@ -11,7 +12,6 @@ from hylos_posture.model.mobility import (
     mobility_of,
     real_mobility_index,
 )
-from hylos_posture.model.rotations import rotation_matrix
 from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import centre_of_mass
 

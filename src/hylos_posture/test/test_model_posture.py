@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+from hylos_description.geometry import load_default_geometry
+from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.contact import contact_points, wheel_plane_normals
-from hylos_posture.model.geometry import load_default_geometry
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.leg import wheel_axes, wheel_centres
 from hylos_posture.model.posture import (
@@ -18,7 +19,6 @@ from hylos_posture.model.posture import (
     slope_configuration,
     slope_posture,
 )
-from hylos_posture.model.rotations import rotation_matrix
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.model.statics import contact_forces, vertical_load_spread
 

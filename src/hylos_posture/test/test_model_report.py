@@ -1,13 +1,13 @@
 """model_report prints the three tables of issue 2 item 5 and handles its options."""
 
 import pytest
-from hylos_posture.model.geometry import default_config_path
+from hylos_description.geometry import default_geometry_path
 
 from hylos_posture import model_report
 
 
 def test_report_prints_the_tables(capsys):
-    assert model_report.main(['--config', str(default_config_path())]) == 0
+    assert model_report.main(['--config', str(default_geometry_path())]) == 0
     out = capsys.readouterr().out
     assert 'Gruebler m_g = 10' in out
     assert 'general configuration and ground' in out

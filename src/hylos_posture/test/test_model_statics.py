@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from hylos_description.geometry import load_default_geometry
 from hylos_posture.model.control import (
     RECTANGLE_TWIST,
     contact_force_correction,
@@ -10,7 +11,6 @@ from hylos_posture.model.control import (
     stance_twist_mode,
     twist_mode,
 )
-from hylos_posture.model.geometry import load_default_geometry
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.sampling import random_configuration
 from hylos_posture.model.statics import (

@@ -7,17 +7,10 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from hylos_posture.nodes.common import (
-    QOS,
-    JointIndex,
-    LeanExecutor,
-    ParameterTable,
-    StampedBuffer,
-    SuiteNode,
-    finite_vector,
-    one_of,
-)
-from hylos_posture.nodes.harness import spin_until
+from hylos_common.messages import QOS, JointIndex, StampedBuffer
+from hylos_common.node import LeanExecutor, SuiteNode
+from hylos_common.parameters import ParameterTable, finite_vector, one_of
+from hylos_testing.harness import spin_until
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState

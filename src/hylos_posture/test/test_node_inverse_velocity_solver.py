@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import WrenchStamped
-from hylos_posture.model.geometry import (
+from hylos_common.messages import set_stamp
+from hylos_description.geometry import (
     JOINT_NAMES,
     LEGS,
     POSTURE_NAMES,
@@ -21,12 +22,12 @@ from hylos_posture.model.posture import direct_kinematics
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.model.statics import contact_forces
 from hylos_posture.model.velocity import slip_velocity
-from hylos_posture.nodes.common import plane_quaternion, set_stamp
-from hylos_posture.nodes.harness import RobotProbe, command_arrays, spin_until
+from hylos_posture.nodes.common import plane_quaternion
 from hylos_posture.nodes.inverse_velocity_solver import (
     InverseVelocitySolver,
     InverseVelocitySolverCore,
 )
+from hylos_testing.harness import RobotProbe, command_arrays, spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter

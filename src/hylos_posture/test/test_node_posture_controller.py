@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from hylos_posture.model.geometry import POSTURE_NAMES, load_default_geometry
+from hylos_common.messages import QOS, set_stamp, stamp_ns
+from hylos_description.geometry import POSTURE_NAMES, load_default_geometry
 from hylos_posture.model.posture import direct_kinematics, slope_angles, slope_posture
-from hylos_posture.nodes.common import QOS, plane_quaternion, set_stamp, stamp_ns
-from hylos_posture.nodes.harness import spin_until
+from hylos_posture.nodes.common import plane_quaternion
 from hylos_posture.nodes.posture_controller import PostureController, PostureControllerCore
+from hylos_testing.harness import spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter

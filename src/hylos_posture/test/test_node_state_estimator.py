@@ -4,16 +4,16 @@ stamp pairing and rejections (in-process, a fresh Context per test)."""
 import numpy as np
 import pytest
 import rclpy
-from hylos_posture.model.geometry import JOINT_NAMES, load_default_geometry
+from hylos_common.messages import set_stamp, stamp_ns
+from hylos_description.geometry import JOINT_NAMES, load_default_geometry
+from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.posture import direct_kinematics
-from hylos_posture.model.rotations import rotation_matrix
-from hylos_posture.nodes.common import set_stamp, stamp_ns
-from hylos_posture.nodes.harness import RobotProbe, spin_until
 from hylos_posture.nodes.state_estimator import (
     STABILITY_NAMES,
     StateEstimator,
     StateEstimatorCore,
 )
+from hylos_testing.harness import RobotProbe, spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from hylos_posture.model.rotations import quaternion_from_rpy
-from hylos_posture.nodes.common import QOS, set_stamp, stamp_ns
-from hylos_posture.nodes.harness import spin_until
+from hylos_common.messages import QOS, set_stamp, stamp_ns
+from hylos_description.rotations import quaternion_from_rpy
 from hylos_posture.nodes.trajectory_controller import (
     ReferencePath,
     TrajectoryController,
     TrajectoryControllerCore,
 )
+from hylos_testing.harness import spin_until
 from nav_msgs.msg import Odometry, Path
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor

@@ -5,7 +5,7 @@ import math
 import time
 
 import numpy as np
-from hylos_posture.model.geometry import JOINT_NAMES
+from hylos_description.geometry import JOINT_NAMES
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState

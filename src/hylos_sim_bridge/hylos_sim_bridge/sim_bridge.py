@@ -12,7 +12,7 @@ until the first command stamped t_0 arrives or ``startup_timeout`` passes. ``rea
 step at wall-clock pace and apply each command when it arrives; a command older than
 ``command_timeout`` stops the legs and wheels. The node is event driven (a subscription
 and a steady wall-clock timer), so it runs in its own process or in a shared executor;
-its own process spins the suite's lean executor (``hylos_posture.nodes.common``), as the
+its own process spins the suite's lean executor (``hylos_common.node``), as the
 control nodes do: in lock-step the bridge's turn-around is on the critical path.
 """
 
@@ -23,9 +23,11 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
-from hylos_posture.model.rotations import quaternion_from_rpy
-from hylos_posture.nodes.common import SuiteNode, float_array, make_executor
+from hylos_common.messages import float_array
+from hylos_common.node import SuiteNode, make_executor
+from hylos_description.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
+from hylos_description.rotations import quaternion_from_rpy
+from hylos_description.urdf import robot_urdf
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -42,7 +44,6 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS, TERRAINS, make_terrain
-from hylos_sim_bridge.urdf import robot_urdf
 from hylos_sim_bridge.world import DEFAULT_CFM, Friction, HylosWorld, SensorNoise
 
 MODES = ('lockstep', 'realtime')

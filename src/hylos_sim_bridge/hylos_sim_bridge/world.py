@@ -1,7 +1,7 @@
 """The simulated Hylos: a pure PyBullet world (no rclpy) that the bridge node wraps.
 
 :class:`HylosWorld` takes a ``BulletClient`` (DIRECT by default, GUI on request), loads
-the terrain and the URDF of :mod:`hylos_sim_bridge.urdf`, spawns the rover settled on
+the terrain and the URDF of :mod:`hylos_description.urdf`, spawns the rover settled on
 the ground, applies joint commands within the limits of hylos.yaml, steps the physics
 and returns a :class:`Readings` of every sensor (DESIGN.md sections 3 and 4).
 """
@@ -17,17 +17,17 @@ from types import SimpleNamespace
 
 import numpy as np
 import pybullet
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
-from hylos_posture.model.rotations import (
+from hylos_description.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
+from hylos_description.rotations import (
     quaternion_from_rpy,
     rotation_matrix,
     rpy_from_matrix,
     rpy_from_quaternion,
 )
+from hylos_description.urdf import robot_urdf
 from pybullet_utils.bullet_client import BulletClient
 
 from hylos_sim_bridge.terrain import Terrain, flat
-from hylos_sim_bridge.urdf import robot_urdf
 
 GRAVITY = 9.81
 # Steering servo: rate = k (gamma_d - gamma), saturated at the steering rate limit.

@@ -1,5 +1,5 @@
 """Fixtures of the bridge's topic-level tests: a leased ROS domain, the installed
-``sim_bridge`` started with hylos.yaml in its own process, and an rclpy Context in the
+``sim_bridge`` started with nodes.yaml in its own process, and an rclpy Context in the
 same domain for the test's own node."""
 
 from pathlib import Path
@@ -10,7 +10,7 @@ import yaml
 from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
 from rclpy.executors import SingleThreadedExecutor
 
-CONFIG = Path(__file__).resolve().parents[2] / 'hylos_bringup' / 'config' / 'hylos.yaml'
+CONFIG = Path(__file__).resolve().parents[2] / 'hylos_bringup' / 'config' / 'nodes.yaml'
 
 
 @pytest.fixture
@@ -21,13 +21,13 @@ def domain(tmp_path):
 
 @pytest.fixture
 def start_bridge(domain, tmp_path):
-    """start_bridge(name=value, ...) runs sim_bridge with hylos.yaml plus ``-p`` overrides;
+    """start_bridge(name=value, ...) runs sim_bridge with nodes.yaml plus ``-p`` overrides;
     every bridge started is stopped by pid at teardown."""
     _, env = domain
     started = []
 
     def _start(**parameters):
-        # A second parameter file, not `-p`: hylos.yaml's node section would win over -p.
+        # A second parameter file, not `-p`: nodes.yaml's node section would win over -p.
         overrides = tmp_path / f'overrides_{len(started)}.yaml'
         overrides.write_text(yaml.safe_dump({'sim_bridge': {'ros__parameters': parameters}}))
         args = ['--ros-args', '--params-file', str(CONFIG), '--params-file', str(overrides)]

@@ -5,7 +5,7 @@ import math
 
 import pytest
 import rclpy
-from hylos_posture.model.geometry import JOINT_NAMES
+from hylos_description.geometry import JOINT_NAMES
 from hylos_sim_bridge.echo import command_message
 from hylos_sim_bridge.sim_bridge import SimBridge, parse_command
 from rclpy.parameter import Parameter

@@ -8,7 +8,7 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS
+from hylos_description.geometry import JOINT_NAMES, LEGS
 from hylos_sim_bridge.echo import command_message
 from nav_msgs.msg import Odometry
 from rclpy.node import Node

@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import load_default_geometry
-from hylos_posture.model.rotations import rotation_matrix
+from hylos_description.geometry import load_default_geometry
+from hylos_description.rotations import rotation_matrix
 from hylos_sim_bridge.terrain import make_terrain
 from hylos_sim_bridge.world import GRAVITY, HylosWorld, SensorNoise
 

@@ -9,10 +9,10 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from hylos_description.rotations import rotation_matrix
 
 from .contact import contact_frames, contact_points, validate_normals
 from .leg import leg_jacobians, steering_axes, wheel_axes, wheel_centres
-from .rotations import rotation_matrix
 
 
 def _leg_vector(value, name: str) -> np.ndarray:

@@ -10,11 +10,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from hylos_description.rotations import rotation_matrix
 
 from .contact import PARALLEL_TOLERANCE, contact_points, validate_normals
 from .kinematics import Configuration
 from .leg import wheel_axes, wheel_centres
-from .rotations import rotation_matrix
 from .statics import centre_of_mass
 
 Z_0 = np.array([0.0, 0.0, 1.0])

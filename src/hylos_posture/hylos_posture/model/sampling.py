@@ -1,9 +1,9 @@
 """Random rover states for tests, the benchmark and the model report (seeded numpy Generator)."""
 
 import numpy as np
+from hylos_description.rotations import rotation_matrix
 
 from .kinematics import Configuration
-from .rotations import rotation_matrix
 
 
 def tilted(normal: np.ndarray, rng: np.random.Generator, max_tilt: float) -> np.ndarray:

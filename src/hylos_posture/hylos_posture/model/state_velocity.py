@@ -10,8 +10,7 @@ exactly z_g_dot.
 """
 
 import numpy as np
-
-from .rotations import rotation_matrix
+from hylos_description.rotations import rotation_matrix
 
 MIN_NORMAL_Z = 1e-3
 

@@ -24,11 +24,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from hylos_description.rotations import rotation_matrix
 
 from .contact import cross
 from .kinematics import Configuration, leg_kinematics
 from .leg import knee_positions, leg_jacobians, wheel_centres
-from .rotations import rotation_matrix, t_phi
+from .rotations import t_phi
 from .velocity import joint_jacobian, locomotion_matrix
 
 GRAVITY = 9.81

@@ -12,10 +12,11 @@ no steering column) for comparison.
 """
 
 import numpy as np
+from hylos_description.rotations import rotation_matrix
 
 from .contact import cross
 from .kinematics import Configuration, LegKinematics, leg_kinematics
-from .rotations import rotation_matrix, t_phi
+from .rotations import t_phi
 
 
 def platform_matrices(kinematics: LegKinematics, roll: float, pitch: float) -> np.ndarray:

@@ -31,6 +31,19 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from hylos_common.diagnostics import WARN, Diagnostics
+from hylos_common.messages import (
+    QOS,
+    JointIndex,
+    JointStateWriter,
+    StampedBuffer,
+    all_finite,
+    set_stamp,
+    stamp_ns,
+)
+from hylos_common.node import SuiteNode, run_nodes
+from hylos_common.parameters import ParameterTable, declare_geometry, finite_number, one_of
+from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
@@ -41,28 +54,12 @@ from hylos_posture.model.control import (
     reference_normal_forces,
     stance_twist_mode,
 )
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.nodes.common import (
-    QOS,
-    WARN,
-    Diagnostics,
-    JointIndex,
-    JointStateWriter,
-    ParameterTable,
-    StampedBuffer,
-    SuiteNode,
-    all_finite,
     answered_before,
-    declare_geometry,
-    finite_number,
-    one_of,
     plane_normal_from_quaternion,
-    run_nodes,
-    set_stamp,
-    stamp_ns,
     store_contact_force,
 )
 

@@ -9,36 +9,35 @@ latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from hylos_common.diagnostics import WARN, Diagnostics
+from hylos_common.messages import (
+    QOS,
+    JointIndex,
+    JointStateWriter,
+    StampedBuffer,
+    all_finite,
+    stamp_ns,
+)
+from hylos_common.node import SuiteNode, run_nodes
+from hylos_common.parameters import (
+    ParameterTable,
+    declare_geometry,
+    finite_number,
+    finite_vector,
+    one_of,
+)
+from hylos_description.geometry import POSTURE_NAMES, SIGN_X, Geometry
+from hylos_description.rotations import rotation_matrix
 from sensor_msgs.msg import JointState
 
 from hylos_posture.model.control import posture_rate
-from hylos_posture.model.geometry import POSTURE_NAMES, SIGN_X, Geometry
 from hylos_posture.model.posture import (
     nominal_posture,
     reachable_posture,
     slope_angles,
     slope_posture,
 )
-from hylos_posture.model.rotations import rotation_matrix
-from hylos_posture.nodes.common import (
-    QOS,
-    WARN,
-    Diagnostics,
-    JointIndex,
-    JointStateWriter,
-    ParameterTable,
-    StampedBuffer,
-    SuiteNode,
-    all_finite,
-    answered_before,
-    declare_geometry,
-    finite_number,
-    finite_vector,
-    one_of,
-    plane_normal_from_quaternion,
-    run_nodes,
-    stamp_ns,
-)
+from hylos_posture.nodes.common import answered_before, plane_normal_from_quaternion
 
 MODES = ('nominal', 'slope', 'commanded', 'off')
 DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s

@@ -11,40 +11,33 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Imu, JointState
-
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
-from hylos_posture.model.kinematics import Configuration
-from hylos_posture.model.posture import PostureEstimate, direct_kinematics, longitudinal_slope
-from hylos_posture.model.rotations import (
+from hylos_common.diagnostics import ERROR, WARN, Diagnostics
+from hylos_common.messages import (
+    QOS,
+    JointIndex,
+    JointStateWriter,
+    StampedBuffer,
+    all_finite,
+    stamp_ns,
+)
+from hylos_common.node import SuiteNode, run_nodes
+from hylos_common.parameters import ParameterTable, declare_geometry, finite_number
+from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
+from hylos_description.rotations import (
     quaternion_from_rpy,
     rotation_matrix,
     rpy_from_quaternion,
-    t_phi,
 )
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu, JointState
+
+from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.posture import PostureEstimate, direct_kinematics, longitudinal_slope
+from hylos_posture.model.rotations import t_phi
 from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
-from hylos_posture.nodes.common import (
-    ERROR,
-    QOS,
-    WARN,
-    Diagnostics,
-    JointIndex,
-    JointStateWriter,
-    ParameterTable,
-    StampedBuffer,
-    SuiteNode,
-    all_finite,
-    answered_before,
-    declare_geometry,
-    finite_number,
-    plane_quaternion,
-    run_nodes,
-    stamp_ns,
-    store_contact_force,
-)
+from hylos_posture.nodes.common import answered_before, plane_quaternion, store_contact_force
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (

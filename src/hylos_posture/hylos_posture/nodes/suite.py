@@ -1,7 +1,8 @@
 """The four control nodes in one process and one executor (DESIGN.md section 5): the same
 classes as the separate executables, no code change, one hop of DDS less per message."""
 
-from hylos_posture.nodes.common import run_nodes
+from hylos_common.node import run_nodes
+
 from hylos_posture.nodes.inverse_velocity_solver import InverseVelocitySolver
 from hylos_posture.nodes.posture_controller import PostureController
 from hylos_posture.nodes.state_estimator import StateEstimator

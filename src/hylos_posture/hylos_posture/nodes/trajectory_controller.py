@@ -20,23 +20,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped
+from hylos_common.diagnostics import Diagnostics
+from hylos_common.messages import QOS, JointStateWriter, stamp_ns
+from hylos_common.node import SuiteNode, run_nodes
+from hylos_common.parameters import ParameterTable, finite_number, finite_vector, one_of
+from hylos_description.rotations import rpy_from_quaternion
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
 
-from hylos_posture.model.rotations import rpy_from_quaternion
-from hylos_posture.nodes.common import (
-    QOS,
-    Diagnostics,
-    JointStateWriter,
-    ParameterTable,
-    SuiteNode,
-    answered_before,
-    finite_number,
-    finite_vector,
-    one_of,
-    run_nodes,
-    stamp_ns,
-)
+from hylos_posture.nodes.common import answered_before
 
 MODES = ('open_loop', 'closed_loop')
 # Named values of ``tracking_error`` (sensor_msgs/JointState, position field).

@@ -1,7 +1,8 @@
 """Geometry of the Hylos rover: the immutable model every computation reads (sec. 3.1).
 
-One source of truth: the values live in ``hylos_bringup/config/hylos.yaml`` under
-``/**: ros__parameters``. This module only validates and freezes them. Legs are ordered
+One source of truth: the values live in this package's ``config/hylos.yaml`` under
+``/**: ros__parameters`` (docs/design.md, "Geometry"). This module only validates and
+freezes them; the model is handed a Geometry and never looks for the file itself. Legs are ordered
 ``fl, fr, rl, rr`` (the paper's i = 1..4) in every array.
 """
 
@@ -124,7 +125,7 @@ class Geometry:
         Accepts both the nested form (``{'geometry': {'lx': ...}}``) and the flattened
         dotted names that rclpy reports (``{'geometry.lx': ...}``).
         """
-        flat = _flatten(parameters)
+        flat = flatten(parameters)
         spec = {
             'lx': 'geometry.lx', 'ly': 'geometry.ly', 'l1': 'geometry.l1',
             'l2': 'geometry.l2', 'wheel_radius': 'geometry.wheel_radius',
@@ -147,37 +148,44 @@ class Geometry:
     @classmethod
     def from_yaml(cls, path: str | Path) -> 'Geometry':
         """Load the shared ``/**`` section of a ROS 2 parameter file such as hylos.yaml."""
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-        try:
-            parameters = document['/**']['ros__parameters']
-        except (KeyError, TypeError):
-            raise ValueError(f'{path}: no "/**: ros__parameters" section') from None
-        return cls.from_parameters(parameters)
+        return cls.from_parameters(robot_parameters(path))
 
 
-def _flatten(mapping: Mapping, prefix: str = '') -> dict:
+def flatten(mapping: Mapping, prefix: str = '') -> dict:
+    """Nested parameter mappings as rclpy's dotted names: {'a': {'b': 1}} -> {'a.b': 1}."""
     flat = {}
     for key, value in mapping.items():
         name = f'{prefix}{key}'
         if isinstance(value, Mapping):
-            flat.update(_flatten(value, f'{name}.'))
+            flat.update(flatten(value, f'{name}.'))
         else:
             flat[name] = value
     return flat
 
 
-def default_config_path() -> Path:
-    """hylos.yaml in the source tree (tests) or in the installed share folder."""
-    source = Path(__file__).resolve().parents[3] / 'hylos_bringup' / 'config' / 'hylos.yaml'
+def default_geometry_path() -> Path:
+    """This package's hylos.yaml: the installed share folder, or the source tree beside
+    this module when the package is used without being installed (tests)."""
+    source = Path(__file__).resolve().parents[1] / 'config' / 'hylos.yaml'
     if source.is_file():
         return source
     try:
         from ament_index_python.packages import get_package_share_directory
     except ImportError:
         raise FileNotFoundError('hylos.yaml not found and ament_index_python missing') from None
-    return Path(get_package_share_directory('hylos_bringup')) / 'config' / 'hylos.yaml'
+    return Path(get_package_share_directory('hylos_description')) / 'config' / 'hylos.yaml'
+
+
+def robot_parameters(path: str | Path | None = None) -> dict:
+    """The flattened ``/**`` robot parameters of a parameter file (default: hylos.yaml)."""
+    path = default_geometry_path() if path is None else path
+    with open(path, encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    try:
+        return flatten(document['/**']['ros__parameters'])
+    except (KeyError, TypeError):
+        raise ValueError(f'{path}: no "/**: ros__parameters" section') from None
 
 
 def load_default_geometry() -> Geometry:
-    return Geometry.from_yaml(default_config_path())
+    return Geometry.from_yaml(default_geometry_path())

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import Geometry, load_default_geometry
+from hylos_description.geometry import Geometry, load_default_geometry
 
 
 def test_default_geometry_matches_design():

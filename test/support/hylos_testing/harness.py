@@ -13,15 +13,15 @@ from collections.abc import Callable
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from nav_msgs.msg import Odometry, Path
-from sensor_msgs.msg import Imu, JointState
-
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
+from hylos_common.messages import QOS, set_stamp, stamp_ns
+from hylos_common.node import SuiteNode
+from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
+from hylos_description.rotations import quaternion_from_rpy, rotation_matrix
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.posture import direct_kinematics
-from hylos_posture.model.rotations import quaternion_from_rpy, rotation_matrix
 from hylos_posture.model.statics import GRAVITY, contact_forces
-from hylos_posture.nodes.common import QOS, SuiteNode, set_stamp, stamp_ns
+from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import Imu, JointState
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout: float) -> bool:
@@ -193,11 +193,13 @@ class ProbeRig:
                  executor_factory=None, record: bool = True):
         from pathlib import Path
 
-        from hylos_posture.model.geometry import default_config_path, load_default_geometry
+        from hylos_description.geometry import load_default_geometry
+
+        from hylos_bringup.config import config_path
         self.executables = list(executables)
         self.log_dir = Path(log_dir)
         self.extra_args = list(extra_args)
-        self.params_file = str(params_file or default_config_path())
+        self.params_file = str(params_file or config_path('nodes.yaml'))
         self.geometry = load_default_geometry()
         self.executor_factory = executor_factory
         self.record = record

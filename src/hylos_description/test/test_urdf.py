@@ -6,8 +6,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from hylos_posture.model.geometry import JOINT_NAMES, LEGS, load_default_geometry
-from hylos_sim_bridge.urdf import main, robot_urdf
+from hylos_description.geometry import JOINT_NAMES, LEGS, load_default_geometry
+from hylos_description.urdf import main, robot_urdf
 from hylos_sim_bridge.world import HylosWorld, nominal_wheel_centres
 
 GEOMETRY = load_default_geometry()

@@ -1,0 +1,75 @@
+"""A node's health on ``diagnostics`` and throttled log lines for rejected input
+(docs/design.md, "Safety")."""
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from hylos_common.messages import QOS
+
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                          DiagnosticStatus.STALE)
+
+
+class Diagnostics:
+    """A node's health, published on ``diagnostics`` at 1 Hz (node clock: sim time when
+    use_sim_time is set), plus throttled log lines for rejected input (DESIGN.md sec. 6).
+    """
+
+    def __init__(self, node, hardware_id: str = 'hylos', period: float = 1.0,
+                 log_period: float = 2.0):
+        self._node = node
+        self._publisher = node.create_publisher(DiagnosticArray, 'diagnostics', QOS)
+        self._name = f'{node.get_name()}'
+        self._hardware_id = hardware_id
+        self._log_period = log_period
+        self._last_log = {}
+        self.rejected = {}
+        self.last_rejection = ''
+        self._window_rejections = 0
+        self._conditions = {}
+        self.values = {}
+        self._timer = node.create_timer(period, self.publish)
+
+    def reject(self, reason: str, detail: str = '') -> None:
+        """Count a rejected message; log at most once per log period per reason."""
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        self._window_rejections += 1
+        self.last_rejection = f'{reason}: {detail}' if detail else reason
+        now = time.monotonic()
+        if now - self._last_log.get(reason, -math.inf) >= self._log_period:
+            self._last_log[reason] = now
+            self._node.get_logger().warning(
+                f'rejected ({self.rejected[reason]} so far) {self.last_rejection}')
+
+    def condition(self, key: str, level: int | None, message: str = '') -> None:
+        """Set (level, message) of a named condition, or clear it with level None."""
+        if level is None:
+            self._conditions.pop(key, None)
+        else:
+            self._conditions[key] = (level, message)
+
+    def status(self) -> DiagnosticStatus:
+        level, messages = OK, []
+        for key, (cond_level, message) in sorted(self._conditions.items()):
+            level = max(level, cond_level)
+            messages.append(message or key)
+        if self._window_rejections:
+            level = max(level, WARN)
+            messages.append(f'{self._window_rejections} rejected input(s): '
+                            f'{self.last_rejection}')
+        status = DiagnosticStatus(level=level, name=self._name,
+                                  hardware_id=self._hardware_id,
+                                  message='; '.join(messages) if messages else 'ok')
+        values = [KeyValue(key=f'rejected.{k}', value=str(v)) for k, v in self.rejected.items()]
+        values += [KeyValue(key=k, value=str(v)) for k, v in self.values.items()]
+        status.values = values
+        return status
+
+    def publish(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.status = [self.status()]
+        self._publisher.publish(msg)
+        self._window_rejections = 0
