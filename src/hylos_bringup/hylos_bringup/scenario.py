@@ -16,7 +16,7 @@ import yaml
 
 from hylos_bringup.config import config_path
 
-TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'heightmap')
+TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'heightmap', 'family')
 SHAPES = ('straight', 's_curve', 'none')
 POSTURE_MODES = ('nominal', 'slope', 'off', 'commanded')
 TRAJECTORY_MODES = ('open_loop', 'closed_loop')
@@ -341,7 +341,7 @@ def terrain_parameters(terrain: Terrain, seed: int) -> dict:
     if terrain.kind == 'heightmap':
         options.update(file=str(terrain.file), cell_size=terrain.cell_size,
                        height_scale=terrain.height_scale)
-    elif terrain.kind == 'rough':
+    elif terrain.kind in ('rough', 'family'):
         options.setdefault('seed', seed)
     return options
 

@@ -1,10 +1,11 @@
 """Terrains of the simulated world, as pure data (no PyBullet here).
 
 A terrain is either an infinite plane (``flat``, ``slope``) or a regular height grid
-(``asymmetric``, ``rough``, a user ``heightmap``). Each is built by a function named after
-it whose keyword arguments are its parameters; :func:`make_terrain` picks one by name
-with a parameter dict (what the scenario runner and the bridge's ``terrain.*``
-parameters pass) and :data:`TERRAIN_DEFAULTS` lists every parameter with its default.
+(``asymmetric``, ``rough``, a user ``heightmap``, a ``family`` of terrain_families.py).
+Each is built by a function named after it whose keyword arguments are its parameters;
+:func:`make_terrain` picks one by name with a parameter dict (what the scenario runner
+and the bridge's ``terrain.*`` parameters pass) and :data:`TERRAIN_DEFAULTS` lists every
+parameter with its default.
 
 Grid convention (also for user files): ``heights[i, j]`` is the ground height in metres
 at x = x0 + j * cell_size, y = y0 + i * cell_size in odom (row i along y, column j
@@ -231,8 +232,15 @@ def heightmap(file: str = '', cell_size: float = 0.05, height_scale: float = 1.0
                  origin_x - (cols - 1) * cell_size / 2.0, origin_y - (rows - 1) * cell_size / 2.0)
 
 
+def family(family: str = 'rough', level: float = 0.5, seed: int = 0, length: float = 3.0,
+           cell_size: float = 0.04) -> Terrain:
+    """A seeded terrain family at a difficulty level in [0, 1] (terrain_families.py)."""
+    from hylos_sim_bridge.terrain_families import family_terrain
+    return family_terrain(family, level, seed, length, cell_size)
+
+
 TERRAINS = {'flat': flat, 'slope': slope, 'asymmetric': asymmetric, 'rough': rough,
-            'heightmap': heightmap}
+            'heightmap': heightmap, 'family': family}
 TERRAIN_DEFAULTS = {name: {key: p.default for key, p in
                            inspect.signature(function).parameters.items()}
                     for name, function in TERRAINS.items()}

@@ -91,7 +91,8 @@ def test_rough_terrain_is_seeded_and_bounded():
 
 
 def test_make_terrain_rejects_unknown_names_and_parameters(tmp_path):
-    assert set(TERRAIN_DEFAULTS) == {'flat', 'slope', 'asymmetric', 'rough', 'heightmap'}
+    assert set(TERRAIN_DEFAULTS) == {'flat', 'slope', 'asymmetric', 'rough', 'heightmap',
+                                     'family'}
     with pytest.raises(ValueError, match='unknown terrain'):
         make_terrain('moon')
     with pytest.raises(ValueError, match='no parameter'):
