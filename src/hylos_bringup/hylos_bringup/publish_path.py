@@ -8,6 +8,7 @@ subscribers and the trajectory controller ignores the repeats.
 import sys
 
 import rclpy
+from hylos_common.cli import ROS_USAGE, print_usage, wants_help
 from hylos_common.messages import QOS
 from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
@@ -18,19 +19,19 @@ from hylos_bringup.scenario import load_scenario
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    if wants_help(None if args is None else args[1:]):
+        print_usage(__doc__, '<scenario name or YAML file>', prog='publish_path')
+        return 0
     argv = rclpy.utilities.remove_ros_args(sys.argv if args is None else args)[1:]
     if len(argv) != 1:
-        print('usage: publish_path <scenario name or YAML file> [--ros-args ...]',
-              file=sys.stderr)
-        rclpy.try_shutdown()
+        print(f'usage: publish_path <scenario name or YAML file> {ROS_USAGE}', file=sys.stderr)
         return 2
     try:
         message = path_message(load_scenario(argv[0]))
     except ValueError as error:
         print(f'publish_path: error: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
         return 1
+    rclpy.init(args=args)
     node = rclpy.create_node('publish_path')
     publisher = node.create_publisher(Path, 'reference_path', QOS)
     # Wall-clock period: the bridge's clock may not run until the suite is complete.

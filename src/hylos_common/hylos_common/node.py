@@ -2,6 +2,7 @@
 (the Jazzy demo_nodes_py idiom, docs/design.md "Pipeline")."""
 
 import signal
+import sys
 from collections import deque
 from collections.abc import Callable
 from contextlib import ExitStack
@@ -15,6 +16,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+
+from hylos_common.cli import print_usage, wants_help
 
 
 class SuiteNode(Node):
@@ -191,14 +194,18 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def run_nodes(node_classes, args=None) -> None:
-    """The Jazzy ``main()`` idiom for one or several nodes in one executor.
+def run_nodes(node_classes, args=None, description: str | None = None) -> None:
+    """The Jazzy ``main()`` idiom for one or several nodes in one executor; ``--help``
+    prints ``description`` (default: the first node's module docstring) and starts nothing.
 
     rclpy's own signal handler would shut the context down before the nodes could say
     goodbye; the solver must publish a zero command on the way out (DESIGN.md sec. 6), so
     SIGINT and SIGTERM raise KeyboardInterrupt here and ``on_shutdown()`` runs while the
     context is still valid.
     """
+    if wants_help(None if args is None else args[1:]):
+        print_usage(description or sys.modules[node_classes[0].__module__].__doc__)
+        return
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)

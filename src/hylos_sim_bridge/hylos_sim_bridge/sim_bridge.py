@@ -23,6 +23,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
+from hylos_common.cli import print_usage, wants_help
 from hylos_common.messages import float_array
 from hylos_common.node import SuiteNode, make_executor
 from hylos_description.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
@@ -589,6 +590,9 @@ class SimBridge(SuiteNode):
 
 
 def main(args=None) -> int:
+    if wants_help(None if args is None else args[1:]):
+        print_usage(__doc__)
+        return 0
     rclpy.init(args=args)
     node = None
     try:

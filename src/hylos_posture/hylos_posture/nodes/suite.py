@@ -12,7 +12,7 @@ NODES = (StateEstimator, PostureController, TrajectoryController, InverseVelocit
 
 
 def main(args=None):
-    run_nodes(NODES, args=args)
+    run_nodes(NODES, args=args, description=__doc__)
 
 
 if __name__ == '__main__':
