@@ -16,7 +16,8 @@ import yaml
 
 from hylos_bringup.config import config_path
 
-TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'heightmap', 'family')
+TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'step', 'pothole', 'heightmap',
+            'family')
 SHAPES = ('straight', 's_curve', 'none')
 POSTURE_MODES = ('nominal', 'slope', 'off', 'commanded')
 TRAJECTORY_MODES = ('open_loop', 'closed_loop')

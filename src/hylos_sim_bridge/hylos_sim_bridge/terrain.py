@@ -1,7 +1,8 @@
 """Terrains of the simulated world, as pure data (no PyBullet here).
 
 A terrain is either an infinite plane (``flat``, ``slope``) or a regular height grid
-(``asymmetric``, ``rough``, a user ``heightmap``, a ``family`` of terrain_families.py).
+(``asymmetric``, ``rough``, ``step``, ``pothole``, a user ``heightmap``, a ``family`` of
+terrain_families.py).
 Each is built by a function named after it whose keyword arguments are its parameters;
 :func:`make_terrain` picks one by name with a parameter dict (what the scenario runner
 and the bridge's ``terrain.*`` parameters pass) and :data:`TERRAIN_DEFAULTS` lists every
@@ -201,6 +202,67 @@ def rough(amplitude: float = 0.04, wavelength: float = 0.8, seed: int = 0,
     return _grid(heights, cell_size, 'rough', parameters, xs[0], ys[0])
 
 
+TRACKS = ('left', 'right', 'both')
+
+
+def step(height: float = -0.12, position: float = 0.5, track: str = 'left',
+         edge_width: float = 0.02, cell_size: float = 0.02, length: float = 8.0,
+         width: float = 4.0) -> Terrain:
+    """A step of ``height`` metres (positive up, negative a drop) across x = ``position``.
+
+    Level ground at z = 0 for x < position; beyond it the ground under ``track`` (``left``:
+    y > 0, ``right``: y < 0, ``both``) is at ``height``. The edge rises linearly over
+    ``edge_width`` from x = position: one cell (the default) is a cliff (the grid's
+    triangles make it a wall one cell wide), a longer width a ramp. The side edge at y = 0
+    lies half a gauge (Ly/2 = 0.15 m) from either track of a rover driving along y = 0,
+    so it is a cliff too. The grid is ``length`` x ``width`` metres centred on
+    (position, 0); beyond it the border heights continue.
+    """
+    for key, value in (('cell_size', cell_size), ('length', length), ('width', width)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f'step: {key} must be positive, got {value!r}')
+    if not (math.isfinite(height) and math.isfinite(position)):
+        raise ValueError('step: height and position must be finite')
+    if track not in TRACKS:
+        raise ValueError(f'step: track must be one of {", ".join(TRACKS)}, got {track!r}')
+    if not (math.isfinite(edge_width) and edge_width >= cell_size):
+        raise ValueError(f'step: edge_width must be at least one cell ({cell_size}), '
+                         f'got {edge_width!r}')
+    parameters = dict(height=height, position=position, track=track, edge_width=edge_width,
+                      cell_size=cell_size, length=length, width=width)
+    xs, ys = _axes((position - length / 2, position + length / 2), (-width / 2, width / 2),
+                   cell_size)
+    # Grid points at or past position + edge_width are at full height: the ramp starts on
+    # the last level point, so a one-cell edge is one cell wide wherever position falls.
+    along = np.clip((xs - position) / edge_width, 0.0, 1.0)
+    across = {'left': ys > 0.0, 'right': ys < 0.0, 'both': np.ones_like(ys, dtype=bool)}
+    heights = height * across[track].astype(float)[:, None] * along[None, :]
+    return _grid(heights, cell_size, 'step', parameters, xs[0], ys[0])
+
+
+def pothole(depth: float = 0.06, diameter: float = 0.2, x: float = 0.5, y: float = 0.15,
+            cell_size: float = 0.02, size: float = 4.0) -> Terrain:
+    """Level ground at z = 0 with a round hole of ``depth`` and ``diameter`` (metres)
+    centred on (x, y): flat bottomed, with walls one cell wide. The default lies under the
+    left track (y = Ly/2 = 0.15 m). A wheel of radius r reaches the bottom only if the hole
+    is longer than its chord at that depth, 2 sqrt(depth (2 r - depth)) (0.12 m for
+    depth = r); a shorter hole holds it on the rim. The grid is ``size`` x ``size``
+    metres centred on (x, y)."""
+    for key, value in (('depth', depth), ('diameter', diameter), ('cell_size', cell_size),
+                       ('size', size)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f'pothole: {key} must be positive, got {value!r}')
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError('pothole: x and y must be finite')
+    if diameter >= size:
+        raise ValueError(f'pothole: diameter {diameter} must be smaller than size {size}')
+    parameters = dict(depth=depth, diameter=diameter, x=x, y=y, cell_size=cell_size, size=size)
+    xs, ys = _axes((x - size / 2, x + size / 2), (y - size / 2, y + size / 2), cell_size)
+    gx, gy = np.meshgrid(xs, ys)
+    heights = np.where(np.hypot(gx - x, gy - y) <= diameter / 2.0, -depth, 0.0)
+    return _grid(heights, cell_size, 'pothole', parameters, xs[0], ys[0])
+
+
 def load_heights(path: str | Path, height_scale: float = 1.0) -> np.ndarray:
     """Heights of a ``.npy`` file (metres, any float dtype) or a 16-bit grey PNG
     (height = pixel / 65535 * height_scale)."""
@@ -240,7 +302,7 @@ def family(family: str = 'rough', level: float = 0.5, seed: int = 0, length: flo
 
 
 TERRAINS = {'flat': flat, 'slope': slope, 'asymmetric': asymmetric, 'rough': rough,
-            'heightmap': heightmap, 'family': family}
+            'step': step, 'pothole': pothole, 'heightmap': heightmap, 'family': family}
 TERRAIN_DEFAULTS = {name: {key: p.default for key, p in
                            inspect.signature(function).parameters.items()}
                     for name, function in TERRAINS.items()}

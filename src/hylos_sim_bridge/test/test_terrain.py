@@ -91,8 +91,8 @@ def test_rough_terrain_is_seeded_and_bounded():
 
 
 def test_make_terrain_rejects_unknown_names_and_parameters(tmp_path):
-    assert set(TERRAIN_DEFAULTS) == {'flat', 'slope', 'asymmetric', 'rough', 'heightmap',
-                                     'family'}
+    assert set(TERRAIN_DEFAULTS) == {'flat', 'slope', 'asymmetric', 'rough', 'step', 'pothole',
+                                     'heightmap', 'family'}
     with pytest.raises(ValueError, match='unknown terrain'):
         make_terrain('moon')
     with pytest.raises(ValueError, match='no parameter'):
@@ -105,3 +105,39 @@ def test_make_terrain_rejects_unknown_names_and_parameters(tmp_path):
     with pytest.raises(ValueError):
         np.save(tmp_path / 'nan.npy', np.full((3, 3), np.nan))
         make_terrain('heightmap', {'file': str(tmp_path / 'nan.npy')})
+
+
+@pytest.mark.parametrize('track, left, right', [('left', -0.12, 0.0), ('right', 0.0, -0.12),
+                                                ('both', -0.12, -0.12)])
+def test_step_terrain_drops_the_chosen_track_at_its_position(track, left, right):
+    terrain = make_terrain('step', {'height': -0.12, 'position': 0.45, 'track': track})
+    x = np.array([-1.0, 0.44, 0.48, 1.0, 3.0])
+    for y, far in ((0.15, left), (-0.15, right)):
+        z, _ = _rays(terrain, x, np.full_like(x, y))
+        assert z[:2] == pytest.approx([0.0, 0.0], abs=1e-5)
+        assert z[2:] == pytest.approx([far] * 3, abs=1e-5)
+
+
+def test_step_edge_is_one_cell_for_a_cliff_and_a_ramp_when_wider():
+    cliff = make_terrain('step', {'height': 0.03, 'position': 0.45})
+    x = np.linspace(0.0, 1.0, 1001)
+    left = cliff.height(x, np.full_like(x, 0.15))
+    rising = x[(left > 1e-9) & (left < 0.03 - 1e-9)]
+    assert rising.max() - rising.min() <= cliff.cell_size
+    ramp = make_terrain('step', {'height': 0.03, 'position': 0.45, 'edge_width': 0.3})
+    assert ramp.height(np.array([0.45, 0.6, 0.75]), np.full(3, 0.15)) == pytest.approx(
+        [0.0, 0.015, 0.03], abs=1e-9)
+    with pytest.raises(ValueError, match='edge_width'):
+        make_terrain('step', {'edge_width': 0.01})
+    with pytest.raises(ValueError, match='track'):
+        make_terrain('step', {'track': 'middle'})
+
+
+def test_pothole_is_a_round_hole_under_one_wheel():
+    terrain = make_terrain('pothole', {'depth': 0.06, 'diameter': 0.2, 'x': 0.5, 'y': 0.15})
+    x = np.array([0.5, 0.42, 0.5, 0.5, 0.5, 0.7])
+    y = np.array([0.15, 0.15, 0.23, -0.15, 0.35, 0.15])
+    z, _ = _rays(terrain, x, y)
+    assert z == pytest.approx([-0.06, -0.06, -0.06, 0.0, 0.0, 0.0], abs=1e-5)
+    with pytest.raises(ValueError, match='depth'):
+        make_terrain('pothole', {'depth': 0.0})
