@@ -20,9 +20,20 @@ if [ -f /opt/ros/jazzy/setup.bash ]; then
   source /opt/ros/jazzy/setup.bash
   REQS=("$HYLOS_ROOT/requirements.txt")
   VENV_FLAGS=(--system-site-packages)
+  # The system's tf2_msgs, not the one src/tf2_msgs generates for the wheels.
+  COLCON_SKIP=(--packages-skip tf2_msgs)
 else
   REQS=("$HYLOS_ROOT/requirements-ros.txt" "$HYLOS_ROOT/requirements.txt")
   VENV_FLAGS=()
+  COLCON_SKIP=()
+  # src/tf2_msgs is generated C/C++ and Python: it needs a compiler and cmake.
+  if ! command -v cmake > /dev/null || ! command -v g++ > /dev/null \
+      || ! command -v make > /dev/null; then
+    echo '[setup] installing cmake and a C++ compiler (apt)'
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+        cmake g++ make > /dev/null; } || {
+      echo '[setup] apt-get install cmake g++ make failed' >&2; return 1 2>/dev/null || exit 1; }
+  fi
 fi
 
 if [ ! -x "$VENV/bin/python" ]; then
@@ -44,6 +55,23 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   echo "$WANT" > "$STAMP"
 fi
 
+# The ament_cmake and rosidl wheels' exported CMake targets name the include directories of
+# the machine that built them (/opt/python/cpXY-cpXY/...): point them at this venv's.
+# Idempotent: once patched, no file matches.
+if [ ${#COLCON_SKIP[@]} -eq 0 ]; then
+  PATCH_FILES=$(grep -rlE '/opt/python/cp[0-9]+-cp[0-9]+/' "$VENV"/share/*/cmake 2>/dev/null || true)
+  if [ -n "$PATCH_FILES" ]; then
+    PY_INCLUDE=$(python -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
+    NUMPY_INCLUDE=$(python -c 'import numpy; print(numpy.get_include())')
+    echo "$PATCH_FILES" | xargs sed -i -E \
+      -e "s#/opt/python/cp[0-9]+-cp[0-9]+/lib/python3\.[0-9]+/site-packages/numpy/_core/include#$NUMPY_INCLUDE#g" \
+      -e "s#/opt/python/cp[0-9]+-cp[0-9]+/include/python3\.[0-9]+#$PY_INCLUDE#g"
+  fi
+  # CMake finds the wheels' packages and the ament index (typesupports) under the venv.
+  export CMAKE_PREFIX_PATH="$VENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
+  export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+fi
+
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 90) + 1 ))}
 export ROS_LOG_DIR="$HYLOS_ROOT/build/ros_log"
@@ -55,7 +83,8 @@ export MPLCONFIGDIR="$HYLOS_ROOT/build/mpl"
 echo '[setup] colcon build'
 # flock: parallel runs in one work tree must not build into build/ at the same time.
 (cd "$HYLOS_ROOT" && flock "$HYLOS_ROOT/build/.colcon.lock" colcon build --symlink-install --base-paths src \
-  --event-handlers console_stderr- > "$HYLOS_ROOT/build/colcon_build.log" 2>&1) || {
+  "${COLCON_SKIP[@]}" --event-handlers console_stderr- --cmake-args -DBUILD_TESTING=OFF \
+  > "$HYLOS_ROOT/build/colcon_build.log" 2>&1) || {
   tail -40 "$HYLOS_ROOT/build/colcon_build.log"; echo '[setup] colcon build failed' >&2; exit 1; }
 # `hylos_run <pkg> <exe> [args]`: what `ros2 run` does, for machines without the ros2 CLI.
 hylos_run() {

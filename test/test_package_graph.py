@@ -22,6 +22,7 @@ THIRD_PARTY = {
 }
 # The documented graph: who may depend on whom (bottom first).
 ALLOWED = {
+    'tf2_msgs': set(),   # generated where /opt/ros/jazzy is missing (scripts/setup.sh)
     'hylos_description': set(),
     'hylos_common': {'hylos_description'},
     'hylos_posture': {'hylos_description', 'hylos_common'},
