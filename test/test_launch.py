@@ -96,3 +96,19 @@ def test_sim_launch_starts_what_run_scenario_starts():
     started = _started(_tree('sim.launch.py'))
     assert {('hylos_posture', n) for n in RUNNER_NODES} | {('hylos_sim_bridge', 'sim_bridge')} \
         <= started
+
+
+@pytest.mark.parametrize('name', ['sim.launch.py', 'robot.launch.py'])
+def test_every_node_follows_the_namespaced_clock(name):
+    """Under a namespace the bridge's clock is <ns>/clock: every Node remaps rclpy's
+    absolute /clock to the relative clock (test_launch_namespace.py runs it)."""
+    tree = _tree(name)
+    remaps = [ast.literal_eval(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
+              and any(getattr(t, 'id', '') == 'CLOCK_REMAP' for t in n.targets)]
+    assert remaps == [[('/clock', 'clock')]]
+    calls = [n for n in ast.walk(tree)
+             if isinstance(n, ast.Call) and getattr(n.func, 'id', '') == 'Node']
+    assert calls
+    for call in calls:
+        kwargs = {k.arg: k.value for k in call.keywords}
+        assert getattr(kwargs.get('remappings'), 'id', '') == 'CLOCK_REMAP'

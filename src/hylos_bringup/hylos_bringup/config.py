@@ -11,3 +11,19 @@ def config_path(*parts: str) -> Path:
         return source.joinpath(*parts)
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory('hylos_bringup'), 'config', *parts)
+
+
+def node_section(name: str, params_file: str | Path | None = None) -> dict:
+    """The ``ros__parameters`` of node ``name`` in a parameter file (nodes.yaml by default),
+    empty when the file has no section for it.
+
+    rcl matches a section keyed by the bare node name only against the node at the root
+    namespace (``/state_estimator``, not ``/hylos/state_estimator``), so the launch files
+    hand each node its section as a dict, which launch_ros passes as ``/**``: the values
+    then reach the node under any namespace.
+    """
+    import yaml
+
+    with open(params_file or config_path('nodes.yaml'), encoding='utf-8') as stream:
+        sections = yaml.safe_load(stream) or {}
+    return dict((sections.get(name) or {}).get('ros__parameters') or {})

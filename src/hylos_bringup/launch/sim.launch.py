@@ -1,15 +1,14 @@
 """The simulated Hylos and the whole posture suite: ``ros2 launch hylos_bringup sim.launch.py``.
 
-Starts ``sim_bridge`` (PyBullet, lock-step) and the four control nodes, each with
-nodes.yaml and the scenario's overrides (the parameters ``run_scenario`` gives them), plus
-``publish_path`` for the scenario's planned path. Arguments: ``scenario`` (a name in
-config/scenarios or a YAML file), ``gui``, ``namespace``, ``use_sim_time``.
-For recorded, judged runs use ``run_scenario`` instead.
+Starts ``sim_bridge`` (PyBullet, lock-step) and the four control nodes, each with its
+section of nodes.yaml and the scenario's overrides (the parameters ``run_scenario`` gives
+them), plus ``publish_path`` for the scenario's planned path. Arguments: ``scenario`` (a
+name in config/scenarios or a YAML file), ``gui``, ``namespace``, ``use_sim_time``.
+Under a namespace every topic moves with it, the bridge's ``clock`` included, so each node
+has rclpy's absolute ``/clock`` remapped to the relative ``clock`` (docs/design.md,
+"Topic contract"). For recorded, judged runs use ``run_scenario`` instead.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
@@ -19,13 +18,17 @@ from launch_ros.actions import Node
 NODES = (('hylos_sim_bridge', 'sim_bridge'), ('hylos_posture', 'state_estimator'),
          ('hylos_posture', 'posture_controller'), ('hylos_posture', 'trajectory_controller'),
          ('hylos_posture', 'inverse_velocity_solver'))
+# rclpy's time source listens to the absolute /clock; the bridge publishes the relative
+# clock, i.e. <namespace>/clock.
+CLOCK_REMAP = [('/clock', 'clock')]
 
 
 def _nodes(context):
     from hylos_bringup.scenario import load_scenario, node_parameters
 
-    params_file = os.path.join(get_package_share_directory('hylos_bringup'), 'config',
-                               'nodes.yaml')
+    from hylos_bringup.config import config_path, node_section
+
+    params_file = config_path('nodes.yaml')
     scenario_arg = LaunchConfiguration('scenario').perform(context)
     scenario = load_scenario(scenario_arg).with_overrides(
         gui=LaunchConfiguration('gui').perform(context).lower() == 'true')
@@ -35,11 +38,14 @@ def _nodes(context):
     actions = []
     for package, name in NODES:
         parameters = dict(overrides[name], use_sim_time=use_sim_time)
+        if name == 'sim_bridge':
+            parameters['startup_observers'] = 0   # no recorder here to hold t_0 for
         actions.append(Node(package=package, executable=name, name=name, namespace=namespace,
-                            parameters=[params_file, parameters], output='screen'))
+                            parameters=[node_section(name, params_file), parameters],
+                            remappings=CLOCK_REMAP, output='screen'))
     actions.append(Node(package='hylos_bringup', executable='publish_path', name='publish_path',
                         namespace=namespace, output='screen',
-                        arguments=[scenario_arg],
+                        arguments=[scenario_arg], remappings=CLOCK_REMAP,
                         parameters=[{'use_sim_time': use_sim_time}]))
     return actions
 

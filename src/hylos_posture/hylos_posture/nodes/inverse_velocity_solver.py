@@ -254,7 +254,9 @@ class InverseVelocitySolver(SuiteNode):
         self.create_subscription(JointState, 'posture', self._on_posture, QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS)
         self.create_subscription(PoseStamped, 'contact_plane', self._on_plane, QOS)
-        self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_vel, QOS)
+        # Its topic_name is the remapped, namespaced name: the one to count publishers on.
+        self._cmd_vel_sub = self.create_subscription(TwistStamped, 'cmd_vel',
+                                                     self._on_cmd_vel, QOS)
         for i, leg in enumerate(LEGS):
             self.create_subscription(WrenchStamped, f'contact_forces/{leg}',
                                      lambda msg, i=i: self._on_force(i, msg), QOS)
@@ -422,7 +424,8 @@ class InverseVelocitySolver(SuiteNode):
             else:
                 self._cmd_vel_hits = 0
                 if ((entry is None or entry[0] < previous) and self._cmd_vel_in_step
-                        and self._cmd_vel_wait > 0.0 and self.count_publishers('cmd_vel')):
+                        and self._cmd_vel_wait > 0.0
+                        and self.count_publishers(self._cmd_vel_sub.topic_name)):
                     return None
         self._cmd_vel_waiting = False
         self._cmd_vel_timer.cancel()
