@@ -92,6 +92,23 @@ def test_same_seed_gives_the_same_ground_truth(run):
         assert first.get(key) == second.get(key), key
 
 
+
+# What depends on the wall clock, not on the run: the real-time factor, and the message
+# counts (how often t_0 was repeated while the suite was discovered, the wall-clock timers).
+WALL_CLOCK_KEYS = ('real_time_factor', 'message_counts', '_folder')
+
+
+def test_same_seed_gives_the_same_summary(run):
+    """Every figure of summary.json, not only the ground truth (issue 11 item 9: the slip
+    was placed by arrival time)."""
+    first = run('asymmetric', '--speed', 0.25, '--duration', 14)
+    second = run('asymmetric', '--speed', 0.25, '--duration', 14, tag='repeat')
+    keys = (set(first) | set(second)) - set(WALL_CLOCK_KEYS)
+    assert len(keys) >= 30 and 'wheel_slip_rms_mps' in keys
+    differing = {key: (first.get(key), second.get(key)) for key in sorted(keys)
+                 if first.get(key) != second.get(key)}
+    assert not differing
+
 # The posture the slope posture must beat. Across the slope (theta_s = 90 deg) psi' = 0
 # (eq. 34), so pi_s *is* pi_n (eq. 35) and the nominal run differs only by noise: there the
 # comparison is with the legs locked (pure rolling, the platform parallel to the slope).

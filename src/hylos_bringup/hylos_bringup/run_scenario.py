@@ -46,6 +46,7 @@ KNOWN_TOPICS = {
     'imu': 'sensor_msgs/msg/Imu',
     'joint_commands': 'sensor_msgs/msg/JointState',
     'ground_truth/odom': 'nav_msgs/msg/Odometry',
+    'ground_truth/wheel_slip': 'sensor_msgs/msg/JointState',
     'posture': 'sensor_msgs/msg/JointState',
     'posture_rate': 'sensor_msgs/msg/JointState',
     'contact_plane': 'geometry_msgs/msg/PoseStamped',

@@ -6,8 +6,9 @@ plus ``clock``, ``ground_truth/odom``, ``ground_truth/wheel_slip``, ``robot_desc
 (transient local) and ``diagnostics``.
 
 Modes (section 5). ``lockstep``: publish the sensors stamped t_k, wait for a
-``joint_commands`` stamped t_k (at most ``step_timeout`` wall seconds, then warn and hold
-the last command), apply it and step the physics to t_k+1. At start t_0 is republished
+``joint_commands`` stamped t_k (at most ``step_timeout`` wall seconds, then warn, zero the
+leg and wheel rates and hold the steering: a dead solver must not drive the rover), apply
+it and step the physics to t_k+1. At start t_0 is republished
 until the first command stamped t_0 arrives or ``startup_timeout`` passes. ``realtime``:
 step at wall-clock pace and apply each command when it arrives; a command older than
 ``command_timeout`` stops the legs and wheels. The node is event driven (a subscription
@@ -42,7 +43,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import String
 
 from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS, TERRAINS, make_terrain
 from hylos_sim_bridge.world import DEFAULT_CFM, Friction, HylosWorld, SensorNoise
@@ -163,7 +164,7 @@ class SimBridge(SuiteNode):
         self.pub_forces = [self.create_publisher(WrenchStamped, f'contact_forces/{leg}', qos)
                            for leg in LEGS]
         self.pub_odom = self.create_publisher(Odometry, 'ground_truth/odom', qos)
-        self.pub_slip = self.create_publisher(Float64MultiArray, 'ground_truth/wheel_slip', qos)
+        self.pub_slip = self.create_publisher(JointState, 'ground_truth/wheel_slip', qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos)
         self.pub_description = self.create_publisher(String, 'robot_description', latched)
         self.pub_description.publish(String(data=robot_urdf(self.geometry)))
@@ -175,6 +176,7 @@ class SimBridge(SuiteNode):
         self._accepted = 0
         self._rejected = 0
         self._step_timeouts = 0
+        self._stopped_on_timeout = False   # lockstep: the last step had no command
         self._differing = 0
         self._last_rejection = ''
         self._recent_problem = False
@@ -349,8 +351,10 @@ class SimBridge(SuiteNode):
         odom = Odometry()
         odom.header.frame_id = self.odom_frame
         odom.child_frame_id = self.base_frame
-        slip = Float64MultiArray()
-        slip.layout.dim = [MultiArrayDimension(label='fl,fr,rl,rr', size=4, stride=4)]
+        # Stamped and named, so that the analysis places it by stamp, never by arrival.
+        slip = JointState()
+        slip.header.frame_id = self.base_frame
+        slip.name = [f'{leg}_wheel' for leg in LEGS]
         angle_var = max(self.noise.attitude ** 2, 1e-12)
         imu.orientation_covariance = [angle_var, 0.0, 0.0, 0.0, angle_var, 0.0, 0.0, 0.0,
                                       angle_var if self.yaw_known else UNKNOWN_YAW_VARIANCE]
@@ -409,7 +413,8 @@ class SimBridge(SuiteNode):
                                                           for v in reading.linear_velocity)
         twist.angular.x, twist.angular.y, twist.angular.z = (
             float(v) for v in reading.angular_velocity)
-        m['slip'].data = float_array(reading.wheel_slip)
+        m['slip'].header.stamp = m['clock'].clock
+        m['slip'].velocity = float_array(reading.wheel_slip)
         self._reading = reading
 
     def _publish_messages(self) -> None:
@@ -498,6 +503,7 @@ class SimBridge(SuiteNode):
         self._rates, self._steer = rates, steer
         self._last_command_ns = stamp
         self._accepted += 1
+        self._stopped_on_timeout = False
         if self.mode == 'lockstep':
             if not self._started and not self._observed():
                 self._first_command = True   # applied once the observers listen
@@ -537,11 +543,14 @@ class SimBridge(SuiteNode):
                 self._publish_diagnostics()
             return
         if now - self._published_at > self._timeouts['step_timeout']:
+            # DESIGN.md section 5: legs and wheels halt, steering holds its last target.
+            self._rates = np.zeros(16)
+            self._stopped_on_timeout = True
             self._step_timeouts += 1
             self._recent_problem = True
             self._throttled('timeout', f'no joint_commands stamped {self.stamp_ns / NANO:.6f} s '
-                            f'within {self._timeouts["step_timeout"]:g} s: holding the last '
-                            'command')
+                            f'within {self._timeouts["step_timeout"]:g} s: legs and wheels '
+                            'stopped, steering held')
             self._advance()
             self._publish_diagnostics()
 
@@ -559,6 +568,11 @@ class SimBridge(SuiteNode):
         status = DiagnosticStatus(name='sim_bridge: simulated Hylos', hardware_id='hylos_sim')
         if tipped:
             status.level, status.message = DiagnosticStatus.ERROR, 'rover tipped over'
+        elif self._stopped_on_timeout:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f'no joint_commands within step_timeout '
+                              f'({self._step_timeouts} time-outs): legs and wheels stopped, '
+                              'steering held')
         elif self._recent_problem:
             status.level = DiagnosticStatus.WARN
             status.message = (f'commands rejected: {self._rejected}, step time-outs: '
@@ -573,6 +587,7 @@ class SimBridge(SuiteNode):
             'commands_accepted': str(self._accepted), 'commands_rejected': str(self._rejected),
             'last_rejection': self._last_rejection, 'step_timeouts': str(self._step_timeouts),
             'differing_duplicate_commands': str(self._differing),
+            'stopped_on_step_timeout': str(self._stopped_on_timeout),
             'wheels_in_contact': ''.join('1' if c else '0' for c in reading.wheel_in_contact),
             'body_in_contact': str(reading.body_in_contact), 'tipped_over': str(tipped),
         }

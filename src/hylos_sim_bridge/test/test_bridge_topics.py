@@ -15,13 +15,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.topic
 NANO = 1_000_000_000
 PERIOD = NANO // 100
 HARDWARE = {'joint_states': JointState, 'imu': Imu, 'ground_truth/odom': Odometry,
-            'ground_truth/wheel_slip': Float64MultiArray,
+            'ground_truth/wheel_slip': JointState,
             **{f'contact_forces/{leg}': WrenchStamped for leg in LEGS}}
 
 
@@ -57,11 +57,7 @@ class Rover(Node):
                                  latched)
 
     def _store(self, topic, msg):
-        # Float64MultiArray has no header: the slip of a step follows that step's clock.
-        if topic == 'ground_truth/wheel_slip':
-            stamp = self.clock[-1] if self.clock else None
-        else:
-            stamp = _ns(msg.header.stamp)
+        stamp = _ns(msg.header.stamp)
         self.received[topic].append((stamp, msg))
         if topic == 'joint_states' and self.answering and stamp not in self.answered:
             self.answered.add(stamp)
@@ -130,8 +126,6 @@ def test_every_hardware_topic_arrives_once_per_step_and_the_clock_agrees(ros, st
     last = rover.last_stamp()
     expected = list(range(PERIOD, last + 1, PERIOD))
     for topic in HARDWARE:
-        if topic == 'ground_truth/wheel_slip':
-            continue
         stamps = [s for s, _ in rover.received[topic]]
         assert set(stamps[:stamps.index(PERIOD)]) == {0}, topic   # t_0, maybe repeated
         assert stamps[stamps.index(PERIOD):] == expected, topic   # then once per step
@@ -175,7 +169,7 @@ def test_lockstep_advances_only_on_a_command_with_the_current_stamp(ros, start_b
     waited = time.monotonic()
     spin_until(executor, lambda: rover.last_stamp() > held, 0.4)
     assert rover.last_stamp() == held
-    # Nothing for step_timeout: one step with the held command, then it waits again.
+    # Nothing for step_timeout: one step (legs and wheels stopped), then it waits again.
     assert spin_until(executor, lambda: rover.last_stamp() > held, 3.0)
     assert time.monotonic() - waited >= 0.5
     assert rover.last_stamp() == held + PERIOD
@@ -198,6 +192,43 @@ def test_lockstep_advances_only_on_a_command_with_the_current_stamp(ros, start_b
     executor.remove_node(rover)
     rover.destroy_node()
 
+
+
+def test_lockstep_step_timeout_stops_legs_and_wheels_and_holds_the_steering(
+        ros, start_bridge):
+    """A dead solver must not drive the rover (DESIGN.md section 5, issue 11 item 5)."""
+    context, executor = ros
+    bridge = start_bridge(step_timeout=0.2)
+    rover = Rover(context, lambda k: [command_message(alpha_rate=0.1, steer=0.4,
+                                                      wheel_rate=5.0)])
+    executor.add_node(rover)
+    assert spin_until(executor, rover.all_connected, 20.0), bridge.log_tail()
+    rover.answering = True
+    rover.answer(0)
+    assert spin_until(executor, lambda: rover.last_stamp() >= 30 * PERIOD, 10.0)
+    rover.answering = False
+    spin_until(executor, lambda: False, 0.05)
+    driving = rover.received['joint_states'][-1][1]
+    assert driving.velocity[3] == pytest.approx(5.0, rel=0.05)
+    held = rover.last_stamp()
+    # Steps now come one per step_timeout, each with the legs and wheels stopped.
+    assert spin_until(executor, lambda: rover.last_stamp() >= held + 8 * PERIOD, 5.0)
+    stopped = rover.received['joint_states'][-1][1]
+    assert max(abs(v) for v in stopped.velocity[3::4]) < 0.2, stopped.velocity
+    assert max(abs(v) for v in stopped.velocity[0::4]) < 0.02, stopped.velocity
+    assert list(stopped.position[2::4]) == pytest.approx([0.4] * 4, abs=0.02)
+    assert spin_until(executor, lambda: any(
+        d.status[0].level == DiagnosticStatus.WARN and 'stopped' in d.status[0].message
+        and {kv.key: kv.value for kv in d.status[0].values}['stopped_on_step_timeout']
+        == 'True' for d in rover.diagnostics), 3.0)
+    # The next awaited command drives again.
+    rover.answering = True
+    rover.answer(rover.last_stamp())
+    restart = rover.last_stamp()
+    assert spin_until(executor, lambda: rover.last_stamp() >= restart + 20 * PERIOD, 5.0)
+    assert rover.received['joint_states'][-1][1].velocity[3] == pytest.approx(5.0, rel=0.05)
+    executor.remove_node(rover)
+    rover.destroy_node()
 
 def _schedule(bad: bool):
     """Commands that exercise every joint; with ``bad``, invalid messages first."""
