@@ -29,6 +29,7 @@ class Diagnostics:
         self.last_rejection = ''
         self._window_rejections = 0
         self._conditions = {}
+        self.events = {}            # key -> (count since start, count in this period, last)
         self.values = {}
         self._timer = node.create_timer(period, self.publish)
 
@@ -43,6 +44,17 @@ class Diagnostics:
             self._node.get_logger().warning(
                 f'rejected ({self.rejected[reason]} so far) {self.last_rejection}')
 
+    def event(self, key: str, detail: str = '') -> None:
+        """Count a fault that was handled (a failed solve, a clipped command, an odometry
+        jump): WARN for the period it happened in, with counts since start and in that
+        period in the values, so that none is lost between two reports."""
+        total, window, _ = self.events.get(key, (0, 0, ''))
+        self.events[key] = (total + 1, window + 1, detail)
+        now = time.monotonic()
+        if now - self._last_log.get(key, -math.inf) >= self._log_period:
+            self._last_log[key] = now
+            self._node.get_logger().warning(f'{key} ({total + 1} so far): {detail}')
+
     def condition(self, key: str, level: int | None, message: str = '') -> None:
         """Set (level, message) of a named condition, or clear it with level None."""
         if level is None:
@@ -55,6 +67,10 @@ class Diagnostics:
         for key, (cond_level, message) in sorted(self._conditions.items()):
             level = max(level, cond_level)
             messages.append(message or key)
+        for key, (_, window, detail) in sorted(self.events.items()):
+            if window:
+                level = max(level, WARN)
+                messages.append(f'{window} {key} in this period: {detail}')
         if self._window_rejections:
             level = max(level, WARN)
             messages.append(f'{self._window_rejections} rejected input(s): '
@@ -63,6 +79,9 @@ class Diagnostics:
                                   hardware_id=self._hardware_id,
                                   message='; '.join(messages) if messages else 'ok')
         values = [KeyValue(key=f'rejected.{k}', value=str(v)) for k, v in self.rejected.items()]
+        for key, (total, window, _) in self.events.items():
+            values += [KeyValue(key=f'{key}.total', value=str(total)),
+                       KeyValue(key=f'{key}.last_period', value=str(window))]
         values += [KeyValue(key=k, value=str(v)) for k, v in self.values.items()]
         status.values = values
         return status
@@ -73,3 +92,5 @@ class Diagnostics:
         msg.status = [self.status()]
         self._publisher.publish(msg)
         self._window_rejections = 0
+        self.events = {key: (total, 0, detail)
+                       for key, (total, _, detail) in self.events.items()}

@@ -1,17 +1,21 @@
 """Trajectory controller: reference sampling, open / closed loop laws, path handling."""
 
 import math
+import time
 
 import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
+from hylos_common.diagnostics import WARN
 from hylos_common.messages import QOS, set_stamp, stamp_ns
 from hylos_description.rotations import quaternion_from_rpy
 from hylos_posture.nodes.trajectory_controller import (
     ReferencePath,
     TrajectoryController,
     TrajectoryControllerCore,
+    odometry_jump,
+    path_arrays,
 )
 from hylos_testing.harness import spin_until
 from nav_msgs.msg import Odometry, Path
@@ -178,6 +182,99 @@ def test_node_follows_a_path_on_odom_ticks(context):
         path_pub.publish(bad)
         assert spin_until(executor, lambda: 'bad_path' in node.diagnostics.rejected, 5.0)
         assert node.core.path is first
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+
+
+def test_path_arrays_match_the_per_pose_reading_and_take_a_long_path_fast():
+    """Issue 11 item 10: a 10^5-pose path took about 4 s."""
+    rng = np.random.default_rng(3)
+    n = 100_000
+    times = 5.0 + 0.01 * np.arange(n)
+    xy = rng.normal(size=(n, 2))
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    msg = make_path_msg(times, xy, yaw)
+    start = time.process_time()
+    t, p, a = path_arrays(msg)
+    cpu = time.process_time() - start
+    np.testing.assert_allclose(t, times, atol=1e-9)
+    np.testing.assert_array_equal(p, xy)
+    np.testing.assert_allclose(np.cos(a - yaw), 1.0, atol=1e-12)
+    assert cpu < 1.0, cpu      # CPU time, so a loaded machine does not fail it
+    bad = make_path_msg([0.0], [[0.0, 0.0]], [0.0])
+    bad.poses[0].pose.orientation.w = 2.0
+    with pytest.raises(ValueError, match='unit norm'):
+        path_arrays(bad)
+    bad.poses[0].pose.orientation.w, bad.poses[0].pose.position.y = 1.0, math.nan
+    with pytest.raises(ValueError, match='non-finite'):
+        path_arrays(bad)
+
+
+def test_odometry_jump_is_faster_than_the_limits_allow():
+    pose = np.array([1.0, 2.0, 0.5])
+    assert not odometry_jump(pose, pose + [0.005, 0.0, 0.01], 0.01, 0.5, 1.0)
+    assert not odometry_jump(pose, pose + [0.08, 0.0, 0.0], 0.1, 0.5, 1.0)   # 0.8 m/s < 2x
+    assert odometry_jump(pose, np.zeros(3), 0.01, 0.5, 1.0)      # a restart at the origin
+    assert odometry_jump(pose, pose + [0.0, 0.0, 0.3], 0.01, 0.5, 1.0)
+    # A long gap does not excuse a jump: the rover stood meanwhile.
+    assert odometry_jump(pose, pose + [0.5, 0.0, 0.0], 10.0, 0.5, 1.0)
+
+
+def test_re_anchored_path_continues_from_the_new_odometry():
+    core = TrajectoryControllerCore()
+    path = ReferencePath.make([0.0, 10.0], [[0.0, 0.0], [1.0, 0.0]], [0.0, 0.0])
+    core.set_path(path)
+    before = np.array([0.5, 0.0, 0.0])
+    after = np.array([0.0, 0.0, math.pi / 2])    # the estimator restarted at the origin
+    reference = core.command(5.0, before)
+    core.re_anchor(before, after)
+    moved = core.command(5.0, after)
+    # The same errors and command as before the jump, and the end moved with the jump.
+    np.testing.assert_allclose(moved.errors, reference.errors, atol=1e-12)
+    np.testing.assert_allclose(moved.velocity, reference.velocity, atol=1e-12)
+    np.testing.assert_allclose(core.path.xy[-1], [0.0, 0.5], atol=1e-12)
+    # The original path repeated (a latched republisher) does not undo the re-anchoring.
+    assert not core.set_path(path)
+    np.testing.assert_allclose(core.path.xy[-1], [0.0, 0.5], atol=1e-12)
+
+
+def test_node_stops_warns_and_re_anchors_on_an_odometry_jump(context):
+    node = TrajectoryController(context=context)
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    received = {}
+    probe.create_subscription(TwistStamped, 'cmd_vel',
+                              lambda m: received.__setitem__(stamp_ns(m.header.stamp), m), QOS)
+    path_pub = probe.create_publisher(Path, 'reference_path', QOS)
+    odom_pub = probe.create_publisher(Odometry, 'odom', QOS)
+
+    def tick(t, x):
+        odom = Odometry()
+        set_stamp(odom.header.stamp, int(round(t * 1e9)))
+        odom.pose.pose.position.x = float(x)
+        odom.pose.pose.orientation.w = 1.0
+        odom_pub.publish(odom)
+        assert spin_until(executor, lambda: int(round(t * 1e9)) in received, 5.0)
+        return received[int(round(t * 1e9))].twist.linear.x
+
+    try:
+        assert spin_until(executor, lambda: path_pub.get_subscription_count() > 0
+                          and odom_pub.get_subscription_count() > 0, 5.0)
+        path_pub.publish(make_path_msg([1.0, 11.0], [[0.0, 0.0], [1.0, 0.0]], [0.0, 0.0]))
+        assert spin_until(executor, lambda: node.core.path is not None, 5.0)
+        assert tick(5.0, 0.4) == pytest.approx(0.1)
+        assert tick(5.01, 0.401) == pytest.approx(0.1, abs=0.01)
+        # The estimator restarts at 0: stop for that step, warn, then go on from there.
+        assert tick(5.02, 0.0) == 0.0
+        assert node.diagnostics.events['odometry_jump'][0] == 1
+        status = node.diagnostics.status()
+        assert status.level == WARN and 'odometry_jump' in status.message
+        assert tick(5.03, 0.0) == pytest.approx(0.1, abs=0.01)   # no chase of 0.4 m
+        np.testing.assert_allclose(node.core.path.xy[-1], [0.599, 0.0], atol=1e-9)
     finally:
         executor.shutdown()
         node.destroy_node()

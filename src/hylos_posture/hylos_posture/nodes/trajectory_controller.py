@@ -13,6 +13,12 @@ arrival) and publishes ``cmd_vel`` and ``tracking_error`` stamped t_k:
 
 Without a path it publishes the constant velocity of its parameters; after the last pose
 it stops.
+
+An odometry jump (a restarted estimator starts again from its initial pose) is not motion:
+chasing it would drive the rover away. A pose farther from the previous one than the speed
+limits allow (``odometry_jump``) stops the rover for that step, warns, and re-anchors the
+remaining path to the new odometry (the rigid motion taking the last pose before the jump
+onto the first one after it), so the path goes on from where the rover is.
 """
 
 import math
@@ -35,8 +41,47 @@ MODES = ('open_loop', 'closed_loop')
 ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
 
 
+# An odometry step beyond what the speed limits allow in the elapsed stamp time by more
+# than these (m, rad) is a jump. The elapsed time counts at most JUMP_MAX_GAP: after a gap
+# the rover stood (the solver stops without posture_rate), it did not travel.
+JUMP_DISTANCE = 0.05
+JUMP_YAW = 0.1
+JUMP_MAX_GAP = 0.2
+
+
 def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def odometry_jump(previous: np.ndarray, pose: np.ndarray, dt: float, max_linear: float,
+                  max_yaw_rate: float) -> bool:
+    """Whether going from ``previous`` to ``pose`` (x, y, yaw) in ``dt`` s of stamp time
+    is faster than twice the speed limits, beyond JUMP_DISTANCE / JUMP_YAW."""
+    dt = min(max(dt, 0.0), JUMP_MAX_GAP)
+    step = math.hypot(pose[0] - previous[0], pose[1] - previous[1])
+    turn = abs(wrap_angle(pose[2] - previous[2]))
+    return (step > JUMP_DISTANCE + 2.0 * max_linear * dt
+            or turn > JUMP_YAW + 2.0 * max_yaw_rate * dt)
+
+
+def path_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times (n,) s, xy (n, 2), yaw (n,)) of a nav_msgs/Path, in one pass over the
+    poses (a 10^5-pose path in well under a second); ValueError on a non-finite value or a
+    non-unit quaternion."""
+    rows = np.array([(p.header.stamp.sec, p.header.stamp.nanosec, p.pose.position.x,
+                      p.pose.position.y, p.pose.orientation.x, p.pose.orientation.y,
+                      p.pose.orientation.z, p.pose.orientation.w) for p in msg.poses],
+                    dtype=float).reshape(-1, 8)
+    if not np.isfinite(rows).all():
+        raise ValueError('non-finite pose')
+    q = rows[:, 4:]
+    norm = np.linalg.norm(q, axis=1)
+    if np.any(np.abs(norm - 1.0) > 1e-3):
+        raise ValueError(f'quaternion of pose {int(np.argmax(np.abs(norm - 1.0)))} is not '
+                         'of unit norm')
+    x, y, z, w = (q / norm[:, None]).T
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return rows[:, 0] + 1e-9 * rows[:, 1], rows[:, 2:4].copy(), yaw
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +116,14 @@ class ReferencePath:
                                np.abs(np.diff(yaw)) / yaw_rate)
         durations = np.maximum(durations, 1e-3)
         return cls.make(start + np.concatenate(([0.0], np.cumsum(durations))), xy, yaw)
+
+    def moved(self, previous: np.ndarray, current: np.ndarray) -> 'ReferencePath':
+        """This path under the rigid motion of the plane that takes the pose ``previous``
+        (x, y, yaw) onto ``current``: the same timing, re-anchored."""
+        turn = current[2] - previous[2]
+        c, s = math.cos(turn), math.sin(turn)
+        xy = (self.xy - previous[:2]) @ np.array([[c, s], [-s, c]]) + current[:2]
+        return ReferencePath(self.times, xy, self.yaw + turn)
 
     def same_as(self, other: 'ReferencePath | None') -> bool:
         return (other is not None and other.times.shape == self.times.shape
@@ -113,13 +166,20 @@ class TrajectoryControllerCore:
         self.max_yaw_rate = 1.0
         self.constant_velocity = np.zeros(3)
         self.path: ReferencePath | None = None
+        self._received: ReferencePath | None = None   # the path as it came, not re-anchored
 
     def set_path(self, path: ReferencePath | None) -> bool:
-        """Take a new reference; False (tracking goes on) if it is the current one."""
-        if path is not None and path.same_as(self.path):
+        """Take a new reference; False (tracking goes on) if it is the current one, or
+        that one as it was before a re-anchoring (a late repeat of the same message)."""
+        if path is not None and (path.same_as(self.path) or path.same_as(self._received)):
             return False
-        self.path = path
+        self.path = self._received = path
         return True
+
+    def re_anchor(self, previous: np.ndarray, current: np.ndarray) -> None:
+        """Move the path with the odometry's jump from ``previous`` to ``current``."""
+        if self.path is not None:
+            self.path = self.path.moved(previous, current)
 
     def command(self, t: float, pose: np.ndarray | None = None) -> TrajectoryCommand:
         """The command at stamp time t (s) given the odometric pose (x, y, yaw)."""
@@ -186,6 +246,7 @@ class TrajectoryController(SuiteNode):
         p.start()
 
         self._last_stamp = None
+        self._last_pose = None
         self._untimed = None
         self._cmd = TwistStamped()
         self._cmd.header.frame_id = 'base_footprint'
@@ -218,13 +279,7 @@ class TrajectoryController(SuiteNode):
             self.get_logger().info('empty reference_path: tracking cancelled')
             return
         try:
-            times = np.array([stamp_ns(p.header.stamp) * 1e-9 for p in msg.poses])
-            xy = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses])
-            yaw = np.array([rpy_from_quaternion(np.array(
-                [p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
-                 p.pose.orientation.w]))[2] for p in msg.poses])
-            if not np.isfinite(xy).all():
-                raise ValueError('non-finite position')
+            times, xy, yaw = path_arrays(msg)
             if np.all(times == 0.0):
                 untimed = (xy, np.unwrap(yaw))
                 same = (self._untimed is not None and self.core.path is not None
@@ -270,9 +325,20 @@ class TrajectoryController(SuiteNode):
         if self._untimed is not None and self.core.path is None:
             self.core.set_path(ReferencePath.timed(stamp * 1e-9, *self._untimed,
                                                    self._path_speed, self._path_yaw_rate))
+        jumped = self._last_pose is not None and odometry_jump(
+            self._last_pose, pose, (stamp - self._last_stamp) * 1e-9, self.core.max_linear,
+            self.core.max_yaw_rate)
+        if jumped:
+            self.diagnostics.event('odometry_jump', f'odom moved from {self._last_pose.round(3)}'
+                                   f' to {pose.round(3)} (an estimator restart?): stopped '
+                                   'for a step, path re-anchored to the new odometry')
+            self.core.re_anchor(self._last_pose, pose)
         self._last_stamp = stamp
+        self._last_pose = pose
         result = self.core.command(stamp * 1e-9, pose)
         velocity = result.velocity if np.isfinite(result.velocity).all() else np.zeros(3)
+        if jumped:
+            velocity = np.zeros(3)
         cmd = self._cmd
         cmd.header.stamp = msg.header.stamp
         cmd.twist.linear.x, cmd.twist.linear.y = float(velocity[0]), float(velocity[1])
