@@ -6,7 +6,6 @@ pipeline stays well inside one control period.
 """
 
 import array
-from collections import deque
 
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -36,48 +35,6 @@ def float_array(values) -> array.array:
 
 def all_finite(*arrays) -> bool:
     return all(bool(np.isfinite(a).all()) for a in arrays)
-
-
-class StampedBuffer:
-    """The last few messages of one topic, ordered by stamp (the lock-step joins of
-    DESIGN.md section 5 look inputs up by stamp, never by arrival order)."""
-
-    def __init__(self, size: int = 8):
-        self._items = deque(maxlen=size)
-
-    def __len__(self) -> int:
-        return len(self._items)
-
-    def clear(self) -> None:
-        self._items.clear()
-
-    @property
-    def newest_stamp(self) -> int | None:
-        return self._items[-1][0] if self._items else None
-
-    def add(self, stamp: int, value) -> bool:
-        """Append; a repeat of the newest stamp is ignored (lock-step republishing), an
-        older stamp returns False and is not stored."""
-        if self._items and stamp <= self._items[-1][0]:
-            return stamp == self._items[-1][0]
-        self._items.append((stamp, value))
-        return True
-
-    def find(self, stamp: int, tolerance: int = 0):
-        """The newest value whose stamp is within ``tolerance`` ns of ``stamp``, or None."""
-        for item_stamp, value in reversed(self._items):
-            if abs(item_stamp - stamp) <= tolerance:
-                return value
-            if item_stamp < stamp - tolerance:
-                return None
-        return None
-
-    def newest_before(self, stamp: int):
-        """(stamp, value) of the newest entry strictly older than ``stamp``, or None."""
-        for item in reversed(self._items):
-            if item[0] < stamp:
-                return item
-        return None
 
 
 class JointIndex:

@@ -7,9 +7,10 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from hylos_common.messages import QOS, JointIndex, StampedBuffer
+from hylos_common.messages import QOS, JointIndex
 from hylos_common.node import LeanExecutor, SuiteNode
 from hylos_common.parameters import ParameterTable, finite_vector, one_of
+from hylos_common.stamp_join import StampedBuffer
 from hylos_testing.harness import spin_until
 from rclpy.context import Context
 from rclpy.parameter import Parameter

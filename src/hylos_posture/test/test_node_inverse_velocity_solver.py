@@ -24,6 +24,8 @@ from hylos_posture.model.statics import contact_forces
 from hylos_posture.model.velocity import slip_velocity
 from hylos_posture.nodes.common import plane_quaternion
 from hylos_posture.nodes.inverse_velocity_solver import (
+    CMD_VEL_RESYNC,
+    CmdVelSync,
     InverseVelocitySolver,
     InverseVelocitySolverCore,
 )
@@ -38,6 +40,57 @@ R = GEOMETRY.wheel_radius
 ESTIMATE = direct_kinematics(GEOMETRY, 0.0, 0.0, GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal)
 NORMAL = ESTIMATE.plane_normal
 POSTURE = ESTIMATE.posture
+
+
+def test_cmd_vel_sync_waits_for_the_previous_step_while_its_source_is_in_step():
+    sync = CmdVelSync()
+    sync.sensor(0)
+    sync.sensor(10 * MS)
+    sync.receive(0, np.array([0.1, 0.0, 0.0]))        # the answer to t_0 = 0 on sim time
+    assert sync.buffer.newest_stamp == 0
+    choice = sync.select(20 * MS, 10 * MS, has_source=lambda: True)
+    assert choice.cmd_vel is None and choice.wait_for == 10 * MS and choice.start_wait
+    again = sync.select(20 * MS, 10 * MS, has_source=lambda: True)
+    assert again.cmd_vel is None and not again.start_wait and sync.waiting
+    sync.receive(10 * MS, np.array([0.2, 0.0, 0.0]))
+    choice = sync.select(20 * MS, 10 * MS, has_source=lambda: True)
+    np.testing.assert_array_equal(choice.cmd_vel, [0.2, 0.0, 0.0])
+    assert not choice.stale and not sync.waiting and not sync.wait_expired()
+
+
+def test_cmd_vel_sync_without_a_source_or_waiting_takes_the_newest():
+    sync = CmdVelSync()
+    sync.receive(5 * MS, np.array([0.1, 0.0, 0.0]))
+    for has_source, wait in ((False, True), (True, False)):
+        sync.wait = wait
+        choice = sync.select(30 * MS, 20 * MS, has_source=lambda h=has_source: h)
+        np.testing.assert_array_equal(choice.cmd_vel, [0.1, 0.0, 0.0])
+    sync.timeout = 10 * MS
+    stale = sync.select(30 * MS, 20 * MS, has_source=lambda: False)
+    assert stale.stale and not stale.cmd_vel.any()
+
+
+def test_cmd_vel_sync_out_of_step_after_a_time_out_until_it_answers_in_a_row():
+    sync = CmdVelSync()
+    assert sync.select(20 * MS, 10 * MS, has_source=lambda: True).cmd_vel is None
+    assert sync.wait_expired() and not sync.in_step and sync.wait_timeouts == 1
+    # Out of step: the newest cmd_vel (none: zero) without waiting.
+    assert sync.select(20 * MS, 10 * MS, has_source=lambda: True).stale
+    for k in range(2, 2 + CMD_VEL_RESYNC):
+        assert not sync.in_step
+        sync.receive(k * 10 * MS, np.zeros(3))
+        assert sync.select((k + 1) * 10 * MS, k * 10 * MS, lambda: True).cmd_vel is not None
+    assert sync.in_step
+
+
+def test_cmd_vel_sync_zero_stamp_is_teleop_at_the_newest_sensor_stamp():
+    sync = CmdVelSync()
+    sync.sensor(10 * MS)               # not sim time from 0: a zero stamp is teleop's
+    sync.sensor(20 * MS)
+    assert sync.receive(0, np.array([0.1, 0.0, 0.0])) == 20 * MS
+    assert sync.receive(0, np.array([0.3, 0.0, 0.0])) == 20 * MS   # replaces it
+    np.testing.assert_array_equal(sync.buffer.find(20 * MS), [0.3, 0.0, 0.0])
+    assert sync.receive(10 * MS, np.zeros(3)) is None               # out of order
 
 
 def nominal(gamma=None):
@@ -316,13 +369,13 @@ def test_node_takes_a_late_repeat_of_the_t0_cmd_vel_as_t0_not_as_teleop(rig):
     differed that way, depending on the arrival)."""
     node, probe, executor = rig
     probe.sensors(0)
-    assert spin_until(executor, lambda: node._newest_sensor == 0, 5.0)
+    assert spin_until(executor, lambda: node.cmd_vel_sync.newest_sensor == 0, 5.0)
     probe.cmd_vel(0, 0.02)
     assert spin_until(executor, lambda: node._cmd_vel.newest_stamp == 0, 5.0)
     publish_inputs(probe, 0)
     np.testing.assert_array_equal(answer(probe, executor, 0)[0], 0.0)
     probe.sensors(10 * MS)
-    assert spin_until(executor, lambda: node._newest_sensor == 10 * MS, 5.0)
+    assert spin_until(executor, lambda: node.cmd_vel_sync.newest_sensor == 10 * MS, 5.0)
     publish_inputs(probe, 0, order=('posture', 'plane', 'rate'))
     probe.cmd_vel(0, 0.02)
     spin_until(executor, lambda: False, 0.05)

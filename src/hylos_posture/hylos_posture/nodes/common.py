@@ -1,11 +1,10 @@
 """What the four control nodes share beyond :mod:`hylos_common`: the contact-plane
-orientation and the lock-step answer and contact-force bookkeeping."""
-
-from collections.abc import Callable
+orientation and the bookkeeping of the contact-plane and contact-force inputs."""
 
 import numpy as np
 from hylos_common.diagnostics import Diagnostics
-from hylos_common.messages import StampedBuffer, stamp_ns
+from hylos_common.messages import stamp_ns
+from hylos_common.stamp_join import StampedBuffer
 
 
 def plane_quaternion(normal: np.ndarray) -> np.ndarray:
@@ -21,17 +20,19 @@ def plane_normal_from_quaternion(x: float, y: float, z: float, w: float) -> np.n
     return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
 
 
-def answered_before(stamp: int, last: int | None, republish: Callable[[], None],
-                    diagnostics: Diagnostics, topic: str) -> bool:
-    """Whether ``stamp`` (ns) was answered already. A repeat of the last answered stamp
-    (the lock-step bridge republishing t_0 while it holds) gets the same answer again
-    through ``republish``; an older stamp is rejected as out of order."""
-    if last is None or stamp > last:
+def store_contact_plane(buffer: StampedBuffer, msg, diagnostics: Diagnostics) -> bool:
+    """Put the unit normal of a ``contact_plane`` PoseStamped in ``buffer`` by stamp; False
+    (and a rejection in diagnostics) when its orientation is not a unit quaternion or it
+    is out of order."""
+    o = msg.pose.orientation
+    normal = plane_normal_from_quaternion(o.x, o.y, o.z, o.w)
+    norm = float(np.linalg.norm(normal))
+    if not np.isfinite(normal).all() or abs(norm - 1.0) > 1e-3:
+        diagnostics.reject('bad_contact_plane', 'orientation not a unit quaternion')
         return False
-    if stamp == last:
-        republish()
-    else:
-        diagnostics.reject('out_of_order', f'{topic} stamp {stamp} ns')
+    if not buffer.add(stamp_ns(msg.header.stamp), normal / norm):
+        diagnostics.reject('out_of_order', 'contact_plane stamp')
+        return False
     return True
 
 

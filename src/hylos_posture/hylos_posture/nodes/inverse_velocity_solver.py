@@ -27,6 +27,7 @@ Safety (DESIGN.md section 6): stale cmd_vel stops the horizontal motion; stale
 posture_rate or sensors stop everything (zero rates, steering held).
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,13 +37,13 @@ from hylos_common.messages import (
     QOS,
     JointIndex,
     JointStateWriter,
-    StampedBuffer,
     all_finite,
     set_stamp,
     stamp_ns,
 )
 from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameters import ParameterTable, declare_geometry, finite_number, one_of
+from hylos_common.stamp_join import StampedBuffer, StampJoin
 from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -57,11 +58,7 @@ from hylos_posture.model.control import (
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.state_velocity import state_velocity
-from hylos_posture.nodes.common import (
-    answered_before,
-    plane_normal_from_quaternion,
-    store_contact_force,
-)
+from hylos_posture.nodes.common import store_contact_force, store_contact_plane
 
 NAN = float('nan')
 # rad (and unit-normal components): f_0 and the twist mode d change by well under 1 %
@@ -175,6 +172,84 @@ class InverseVelocitySolverCore:
                             float(solution.condition_number))
 
 
+@dataclass(frozen=True)
+class CmdVelChoice:
+    """What the solve of one stamp does about cmd_vel (:meth:`CmdVelSync.select`)."""
+
+    cmd_vel: np.ndarray | None   # (vx, vy, yaw rate) to use; None: wait for ``wait_for``
+    wait_for: int | None = None  # stamp (ns) of the cmd_vel awaited
+    start_wait: bool = False     # the wait begins now: start its wall-clock bound
+    stale: bool = False          # missing or older than the time-out: zero is used
+
+
+class CmdVelSync:
+    """Which cmd_vel the solve of t_k uses (module docstring): the one of the previous step
+    while its source is in step, waited for; else the newest before t_k; zero when missing
+    or stale. The wait is bounded in wall time by the adapter, which calls
+    :meth:`wait_expired` when the bound passes (sim time stands still meanwhile)."""
+
+    def __init__(self):
+        self.buffer = StampedBuffer()
+        self.timeout = 500_000_000  # ns of stamp age beyond which cmd_vel counts as zero
+        self.wait = True            # wait at all (cmd_vel_wait > 0)
+        self.in_step = True         # the source answers the stamps we solve
+        self.waiting = False
+        self.wait_timeouts = 0
+        self.first_sensor = None    # stamps (ns) of the first and newest joint_states
+        self.newest_sensor = None
+        self._hits = 0
+
+    def sensor(self, stamp: int) -> None:
+        """Note a joint_states stamp (a zero-stamped cmd_vel counts as received then)."""
+        if self.first_sensor is None:
+            self.first_sensor = stamp
+        self.newest_sensor = stamp
+
+    def receive(self, stamp: int, value: np.ndarray) -> int | None:
+        """Store a cmd_vel; the stamp it is filed under, None when out of order."""
+        if stamp == 0 and not (self.in_step and self.first_sensor in (None, 0)):
+            # Teleop without a stamp: it counts as received at the newest sensor stamp. On
+            # sim time from 0, a source in step stamps t_0 with 0 (its repeats during the
+            # start-up hold can come after the sensors of t_1): that stamp is real.
+            stamp = self.newest_sensor if self.newest_sensor is not None else 0
+            if self.buffer.newest_stamp == stamp:
+                self.buffer.clear()
+        return stamp if self.buffer.add(stamp, value) else None
+
+    def select(self, stamp: int, previous: int | None, has_source: Callable[[], bool]
+               ) -> CmdVelChoice:
+        """The choice for the solve of ``stamp``; ``previous``: the stamp solved before,
+        ``has_source()``: whether anybody publishes cmd_vel (asked only before a wait)."""
+        entry = self.buffer.newest_before(stamp)
+        if previous is not None and previous < stamp:
+            if entry is not None and entry[0] == previous:
+                self._hits += 1
+                if self._hits >= CMD_VEL_RESYNC:
+                    self.in_step = True
+            else:
+                self._hits = 0
+                if ((entry is None or entry[0] < previous) and self.in_step and self.wait
+                        and has_source()):
+                    start = not self.waiting
+                    self.waiting = True
+                    return CmdVelChoice(None, previous, start)
+        self.waiting = False
+        if entry is None or stamp - entry[0] > self.timeout:
+            return CmdVelChoice(np.zeros(3), stale=True)
+        return CmdVelChoice(entry[1])
+
+    def wait_expired(self) -> bool:
+        """The wall-clock bound of the wait passed: the source is out of step (the newest
+        cmd_vel is used without waiting until it answers CMD_VEL_RESYNC steps in a row).
+        False when no wait was on."""
+        if not self.waiting:
+            return False
+        self.waiting = False
+        self.in_step = False
+        self.wait_timeouts += 1
+        return True
+
+
 class InverseVelocitySolver(SuiteNode):
     """ROS adapter of :class:`InverseVelocitySolverCore` with the stamp joins and the
     time-outs."""
@@ -184,6 +259,8 @@ class InverseVelocitySolver(SuiteNode):
         self.geometry = declare_geometry(self)
         self.diagnostics = Diagnostics(self)
         self.core = InverseVelocitySolverCore(self.geometry)
+        self.cmd_vel_sync = CmdVelSync()
+        self._cmd_vel = self.cmd_vel_sync.buffer
         self.params = ParameterTable(self, self._apply_parameters)
         p = self.params
         p.add('cmd_vel_timeout', 0.5, 'stamp age (s) beyond which cmd_vel counts as zero '
@@ -227,18 +304,11 @@ class InverseVelocitySolver(SuiteNode):
         self._postures = StampedBuffer()
         self._planes = StampedBuffer()
         self._forces = [StampedBuffer() for _ in LEGS]
-        self._cmd_vel = StampedBuffer()
-        self._pending = {}
-        self._last_solved = None        # stamp (ns) of the last posture_rate answered
+        self._join = StampJoin('posture_rate', self._inputs_of, self.diagnostics.reject)
         self._last_rate_stamp = None    # newest posture_rate stamp received
-        self._first_sensor = None
-        self._newest_sensor = None
         self._measured_gamma = None
         self._held_gamma = None
         self._stopped_for = None
-        self._cmd_vel_in_step = True    # expect the previous step's cmd_vel, see module doc
-        self._cmd_vel_hits = 0
-        self._cmd_vel_waiting = False
 
         self._writer = JointStateWriter(JOINT_NAMES, 'base_link')
         self._writer.position[:] = NAN
@@ -273,7 +343,7 @@ class InverseVelocitySolver(SuiteNode):
         core.contact_force_form = str(values['contact_force_form'])
         core.force_time_constant = float(values['contact_force_time_constant'])
         core.max_normal_speed = float(values['max_normal_speed'])
-        self._cmd_timeout = int(float(values['cmd_vel_timeout']) * 1e9)
+        self.cmd_vel_sync.timeout = int(float(values['cmd_vel_timeout']) * 1e9)
         self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
         self._sensor_timeout = int(float(values['sensor_timeout']) * 1e9)
         self._controller_commands = bool(values['controller_commands'])
@@ -282,6 +352,7 @@ class InverseVelocitySolver(SuiteNode):
             self._cmd_vel_wait = wait
             self._make_cmd_vel_timer()
         self._cmd_vel_wait = wait
+        self.cmd_vel_sync.wait = wait > 0.0
         period = float(values['watchdog_period'])
         if getattr(self, '_watchdog_period', period) != period and hasattr(self, '_watchdog'):
             self._watchdog.cancel()
@@ -302,16 +373,14 @@ class InverseVelocitySolver(SuiteNode):
             self.diagnostics.reject('out_of_order', f'joint_states stamp {stamp} ns')
             return
         self._measured_gamma = position[2::4].copy()
-        if self._first_sensor is None:
-            self._first_sensor = stamp
-        self._newest_sensor = stamp
+        self.cmd_vel_sync.sensor(stamp)
         # posture_rate stale behind the sensors: the pipeline upstream is broken.
         reference = self._last_rate_stamp if self._last_rate_stamp is not None else (
-            self._first_sensor)
+            self.cmd_vel_sync.first_sensor)
         if stamp - reference > self._rate_timeout:
             self._stop('posture_rate stale', msg.header.stamp)
             return
-        if self._pending:
+        if self._join:
             self._process()
 
     def _on_posture(self, msg: JointState) -> None:
@@ -323,26 +392,17 @@ class InverseVelocitySolver(SuiteNode):
         if not self._postures.add(stamp_ns(msg.header.stamp), posture):
             self.diagnostics.reject('out_of_order', 'posture stamp')
             return
-        if self._pending:
+        if self._join:
             self._process()
 
     def _on_plane(self, msg: PoseStamped) -> None:
-        o = msg.pose.orientation
-        normal = plane_normal_from_quaternion(o.x, o.y, o.z, o.w)
-        norm = float(np.linalg.norm(normal))
-        if not np.isfinite(normal).all() or abs(norm - 1.0) > 1e-3:
-            self.diagnostics.reject('bad_contact_plane', 'orientation not a unit quaternion')
-            return
-        if not self._planes.add(stamp_ns(msg.header.stamp), normal / norm):
-            self.diagnostics.reject('out_of_order', 'contact_plane stamp')
-            return
-        if self._pending:
+        if store_contact_plane(self._planes, msg, self.diagnostics) and self._join:
             self._process()
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
         if not store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics):
             return
-        if self._pending and self.core.contact_force_gain > 0.0:
+        if self._join and self.core.contact_force_gain > 0.0:
             self._process()
 
     def _on_cmd_vel(self, msg: TwistStamped) -> None:
@@ -352,17 +412,10 @@ class InverseVelocitySolver(SuiteNode):
             self.diagnostics.reject('bad_cmd_vel', 'non-finite')
             return
         stamp = stamp_ns(msg.header.stamp)
-        if stamp == 0 and not (self._cmd_vel_in_step and self._first_sensor in (None, 0)):
-            # Teleop without a stamp: it counts as received at the newest sensor stamp. On
-            # sim time from 0, a source in step stamps t_0 with 0 (its repeats during the
-            # start-up hold can come after the sensors of t_1): that stamp is real.
-            stamp = self._newest_sensor if self._newest_sensor is not None else 0
-            if self._cmd_vel.newest_stamp == stamp:
-                self._cmd_vel.clear()
-        if not self._cmd_vel.add(stamp, value):
+        if self.cmd_vel_sync.receive(stamp, value) is None:
             self.diagnostics.reject('out_of_order', f'cmd_vel stamp {stamp} ns')
             return
-        if self._cmd_vel_waiting:
+        if self.cmd_vel_sync.waiting:
             self._process()
 
     def _on_posture_rate(self, msg: JointState) -> None:
@@ -372,69 +425,50 @@ class InverseVelocitySolver(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_posture_rate', str(error))
             return
-        if answered_before(stamp, self._last_solved,
-                           lambda: self.command_pub.publish(self._writer.msg),
-                           self.diagnostics, 'posture_rate'):
+        if not self._join.add(stamp, (msg.header.stamp, target, rate),
+                              lambda: self.command_pub.publish(self._writer.msg)):
             return
         self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
-        self._pending[stamp] = (msg.header.stamp, target, rate)
-        if len(self._pending) > 8:
-            del self._pending[min(self._pending)]
-            self.diagnostics.reject('unpaired', 'posture_rate without sensors')
         self._process()
 
     # -- solve ---------------------------------------------------------------------------
 
+    def _inputs_of(self, stamp: int):
+        """(joints, posture, normal, f_n or None) of ``stamp``, or None while one is
+        missing (the forces only when K_f > 0)."""
+        joints = self._joint_states.find(stamp)
+        posture = self._postures.find(stamp)
+        normal = self._planes.find(stamp)
+        if joints is None or posture is None or normal is None:
+            return None
+        if self.core.contact_force_gain <= 0.0:
+            return joints, posture, normal, None
+        found = [buffer.find(stamp) for buffer in self._forces]
+        if any(force is None for force in found):
+            return None
+        return joints, posture, normal, np.array(found) @ normal   # f_n along the normal
+
     def _process(self) -> None:
-        use_forces = self.core.contact_force_gain > 0.0
-        for stamp in sorted(self._pending):
-            joints = self._joint_states.find(stamp)
-            posture = self._postures.find(stamp)
-            normal = self._planes.find(stamp)
-            if joints is None or posture is None or normal is None:
-                continue
-            forces = None
-            if use_forces:
-                found = [buffer.find(stamp) for buffer in self._forces]
-                if any(force is None for force in found):
-                    continue
-                forces = np.array(found) @ normal   # f_n along the plane normal
-            cmd_vel = self._select_cmd_vel(stamp)
-            if cmd_vel is None:
-                self._wait_for_cmd_vel()
+        while (ready := self._join.first_ready()) is not None:
+            stamp, (stamp_msg, target, rate), (joints, posture, normal, forces) = ready
+            choice = self.cmd_vel_sync.select(stamp, self._join.last_answered,
+                                              self._has_cmd_vel_source)
+            if choice.cmd_vel is None:
+                if choice.start_wait:
+                    self._cmd_vel_timer.reset()
                 return   # later stamps wait behind this one
-            stamp_msg, target, rate = self._pending.pop(stamp)
+            self._cmd_vel_timer.cancel()
+            self.diagnostics.condition('cmd_vel', WARN if choice.stale else None,
+                                       'cmd_vel missing or stale: horizontal motion stopped')
+            self._join.take(stamp)
             if forces is not None and not rate.any() and np.array_equal(target, posture):
                 forces = None   # the posture controller holds (off): so do the legs
-            for older in [s for s in self._pending if s < stamp]:
-                del self._pending[older]
-                self.diagnostics.reject('unpaired', f'posture_rate {older} ns skipped')
-            self._solve(stamp, stamp_msg, rate, joints, posture, normal, forces, cmd_vel)
+            self._solve(stamp, stamp_msg, rate, joints, posture, normal, forces,
+                        choice.cmd_vel)
 
-    def _select_cmd_vel(self, stamp: int) -> np.ndarray | None:
-        """The newest cmd_vel stamped strictly before t_k, zero when missing or stale; None
-        while the one of the previous step, from a source in step, is still to come."""
-        entry = self._cmd_vel.newest_before(stamp)
-        previous = self._last_solved
-        if previous is not None and previous < stamp:
-            if entry is not None and entry[0] == previous:
-                self._cmd_vel_hits += 1
-                if self._cmd_vel_hits >= CMD_VEL_RESYNC:
-                    self._cmd_vel_in_step = True
-            else:
-                self._cmd_vel_hits = 0
-                if ((entry is None or entry[0] < previous) and self._cmd_vel_in_step
-                        and self._cmd_vel_wait > 0.0
-                        and self.count_publishers(self._cmd_vel_sub.topic_name)):
-                    return None
-        self._cmd_vel_waiting = False
-        self._cmd_vel_timer.cancel()
-        if entry is None or stamp - entry[0] > self._cmd_timeout:
-            self.diagnostics.condition('cmd_vel', WARN, 'cmd_vel missing or stale: '
-                                       'horizontal motion stopped')
-            return np.zeros(3)
-        self.diagnostics.condition('cmd_vel', None)
-        return entry[1]
+    def _has_cmd_vel_source(self) -> bool:
+        # The resolved name: under a namespace or a remap 'cmd_vel' is not the topic.
+        return self.count_publishers(self._cmd_vel_sub.topic_name) > 0
 
     def _make_cmd_vel_timer(self) -> None:
         """A one-shot wall-clock timer bounding the wait for a cmd_vel: sim time stands
@@ -445,21 +479,13 @@ class InverseVelocitySolver(SuiteNode):
         self._cmd_vel_timer = self.create_timer(
             max(self._cmd_vel_wait, 1e-3), self._on_cmd_vel_wait_expired,
             clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
-        self._cmd_vel_waiting = False
-
-    def _wait_for_cmd_vel(self) -> None:
-        if not self._cmd_vel_waiting:
-            self._cmd_vel_waiting = True
-            self._cmd_vel_timer.reset()
+        self.cmd_vel_sync.waiting = False
 
     def _on_cmd_vel_wait_expired(self) -> None:
         self._cmd_vel_timer.cancel()
-        if not self._cmd_vel_waiting:
+        if not self.cmd_vel_sync.wait_expired():
             return
-        self._cmd_vel_waiting = False
-        self._cmd_vel_in_step = False
-        self.diagnostics.values['cmd_vel_wait_timeouts'] = (
-            self.diagnostics.values.get('cmd_vel_wait_timeouts', 0) + 1)
+        self.diagnostics.values['cmd_vel_wait_timeouts'] = self.cmd_vel_sync.wait_timeouts
         self.get_logger().warning(
             f'no cmd_vel for the previous step within {self._cmd_vel_wait} s: its source '
             'is out of step, the newest cmd_vel is used without waiting')
@@ -477,7 +503,7 @@ class InverseVelocitySolver(SuiteNode):
             command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, str(error))
         if not all_finite(command.u, command.gamma):
             command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, 'non-finite solution')
-        self._last_solved = stamp
+        self._join.last_answered = stamp
         self._stopped_for = None
         self.diagnostics.condition('stale', None)
         self._publish(stamp_msg, command.u, command.gamma)
@@ -523,17 +549,17 @@ class InverseVelocitySolver(SuiteNode):
         self._publish(stamp_msg, np.zeros(12), gamma)
 
     def _check_sensors(self) -> None:
-        if self._newest_sensor is None:
+        newest = self.cmd_vel_sync.newest_sensor
+        if newest is None:
             return
-        now = self.get_clock().now().nanoseconds
-        if now - self._newest_sensor > self._sensor_timeout:
+        if self.get_clock().now().nanoseconds - newest > self._sensor_timeout:
             self._stop('sensors stale')
 
     def on_shutdown(self) -> None:
         """Clean shutdown publishes a zero command (DESIGN.md section 6)."""
         stamp = self.get_clock().now().to_msg()
-        if self._newest_sensor is not None:
-            set_stamp(stamp, max(self._newest_sensor, stamp_ns(stamp)))
+        if self.cmd_vel_sync.newest_sensor is not None:
+            set_stamp(stamp, max(self.cmd_vel_sync.newest_sensor, stamp_ns(stamp)))
         self._stop('shutdown', stamp)
         # The node is destroyed right after: let the reliable readers have the stop first.
         self.command_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))

@@ -14,7 +14,6 @@ from hylos_common.messages import (
     QOS,
     JointIndex,
     JointStateWriter,
-    StampedBuffer,
     all_finite,
     stamp_ns,
 )
@@ -26,6 +25,7 @@ from hylos_common.parameters import (
     finite_vector,
     one_of,
 )
+from hylos_common.stamp_join import StampedBuffer, StampJoin
 from hylos_description.geometry import POSTURE_NAMES, SIGN_X, Geometry
 from hylos_description.rotations import rotation_matrix
 from sensor_msgs.msg import JointState
@@ -37,7 +37,7 @@ from hylos_posture.model.posture import (
     slope_angles,
     slope_posture,
 )
-from hylos_posture.nodes.common import answered_before, plane_normal_from_quaternion
+from hylos_posture.nodes.common import store_contact_plane
 
 MODES = ('nominal', 'slope', 'commanded', 'off')
 DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s
@@ -151,9 +151,8 @@ class PostureController(SuiteNode):
         self._posture_index = JointIndex(POSTURE_NAMES)
         self._setpoint_index = JointIndex(POSTURE_NAMES)
         self._planes = StampedBuffer()
-        self._pending = {}
+        self._join = StampJoin('posture', self._planes.find, self.diagnostics.reject)
         self._setpoint = None
-        self._last_stamp = None
         self._writer = JointStateWriter(POSTURE_NAMES, 'base_link')
         self.rate_pub = self.create_publisher(JointState, 'posture_rate', QOS)
         self.create_subscription(JointState, 'posture', self._on_posture, QOS)
@@ -180,16 +179,7 @@ class PostureController(SuiteNode):
         self._setpoint = setpoint
 
     def _on_plane(self, msg: PoseStamped) -> None:
-        o = msg.pose.orientation
-        normal = plane_normal_from_quaternion(o.x, o.y, o.z, o.w)
-        norm = float(np.linalg.norm(normal))
-        if not np.isfinite(normal).all() or abs(norm - 1.0) > 1e-3:
-            self.diagnostics.reject('bad_contact_plane', 'orientation not a unit quaternion')
-            return
-        if not self._planes.add(stamp_ns(msg.header.stamp), normal / norm):
-            self.diagnostics.reject('out_of_order', 'contact_plane stamp')
-            return
-        if self._pending:
+        if store_contact_plane(self._planes, msg, self.diagnostics) and self._join:
             self._process()
 
     def _on_posture(self, msg: JointState) -> None:
@@ -199,24 +189,13 @@ class PostureController(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_posture', str(error))
             return
-        if answered_before(stamp, self._last_stamp,
-                           lambda: self.rate_pub.publish(self._writer.msg), self.diagnostics,
-                           'posture'):
-            return
-        self._pending[stamp] = (msg.header.stamp, posture)
-        if len(self._pending) > 8:
-            del self._pending[min(self._pending)]
-            self.diagnostics.reject('unpaired', 'posture without contact_plane')
-        self._process()
+        if self._join.add(stamp, (msg.header.stamp, posture),
+                          lambda: self.rate_pub.publish(self._writer.msg)):
+            self._process()
 
     def _process(self) -> None:
-        for stamp in sorted(self._pending):
-            normal = self._planes.find(stamp)
-            if normal is None:
-                continue
-            stamp_msg, posture = self._pending.pop(stamp)
-            for older in [s for s in self._pending if s < stamp]:
-                del self._pending[older]
+        while (joined := self._join.pop_ready()) is not None:
+            stamp, (stamp_msg, posture), normal = joined
             self._control(stamp, stamp_msg, posture, normal)
 
     def _control(self, stamp, stamp_msg, posture, normal) -> None:
@@ -228,7 +207,7 @@ class PostureController(SuiteNode):
         if not all_finite(target, rate):
             self.diagnostics.reject('control_failed', 'non-finite posture rate')
             target, rate = posture, np.zeros(7)
-        self._last_stamp = stamp
+        self._join.last_answered = stamp
         writer = self._writer
         writer.position[:] = target
         writer.velocity[:] = rate

@@ -16,12 +16,12 @@ from hylos_common.messages import (
     QOS,
     JointIndex,
     JointStateWriter,
-    StampedBuffer,
     all_finite,
     stamp_ns,
 )
 from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameters import ParameterTable, declare_geometry, finite_number
+from hylos_common.stamp_join import StampedBuffer, StampJoin
 from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_description.rotations import (
     quaternion_from_rpy,
@@ -37,7 +37,7 @@ from hylos_posture.model.rotations import t_phi
 from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
-from hylos_posture.nodes.common import answered_before, plane_quaternion, store_contact_force
+from hylos_posture.nodes.common import plane_quaternion, store_contact_force
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (
@@ -205,10 +205,9 @@ class StateEstimator(SuiteNode):
         p.start()
 
         self._joints = JointIndex(JOINT_NAMES)
-        self._pending = {}
-        self._last_stamp = None
         self._imu = StampedBuffer()
         self._forces = [StampedBuffer() for _ in LEGS]
+        self._join = StampJoin('joint_states', self._sensors_of, self.diagnostics.reject)
 
         self._posture_writer = JointStateWriter(POSTURE_NAMES, 'base_link')
         self._stability_writer = JointStateWriter(STABILITY_NAMES, 'base_link', velocity=False)
@@ -244,15 +243,8 @@ class StateEstimator(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_joint_states', str(error))
             return
-        if answered_before(stamp, self._last_stamp, self._republish, self.diagnostics,
-                           'joint_states'):
-            return
-        self._pending[stamp] = (msg.header.stamp, position, velocity)
-        if len(self._pending) > 8:
-            oldest = min(self._pending)
-            del self._pending[oldest]
-            self.diagnostics.reject('unpaired', f'joint_states {oldest} ns had no imu/forces')
-        self._process()
+        if self._join.add(stamp, (msg.header.stamp, position, velocity), self._republish):
+            self._process()
 
     def _on_imu(self, msg: Imu) -> None:
         q = msg.orientation
@@ -269,12 +261,12 @@ class StateEstimator(SuiteNode):
         if not self._imu.add(stamp_ns(msg.header.stamp), (rpy[0], rpy[1], gyro)):
             self.diagnostics.reject('out_of_order', 'imu stamp')
             return
-        if self._pending:
+        if self._join:
             self._process()
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
         if store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics) \
-                and self._pending:
+                and self._join:
             self._process()
 
     def _republish(self) -> None:
@@ -284,22 +276,22 @@ class StateEstimator(SuiteNode):
         self.odom_pub.publish(self._odom)
         self.stability_pub.publish(self._stability_writer.msg)
 
+    def _sensors_of(self, stamp: int):
+        """(imu, forces or None) of ``stamp``, or None while one is missing."""
+        imu = self._imu.find(stamp, self._tolerance)
+        if imu is None:
+            return None
+        if not self._use_forces:
+            return imu, None
+        found = [buffer.find(stamp, self._tolerance) for buffer in self._forces]
+        if any(force is None for force in found):
+            return None
+        return imu, np.array(found)
+
     def _process(self) -> None:
         """Estimate every pending stamp whose imu (and forces) are in, oldest first."""
-        for stamp in sorted(self._pending):
-            imu = self._imu.find(stamp, self._tolerance)
-            if imu is None:
-                continue
-            forces = None
-            if self._use_forces:
-                found = [buffer.find(stamp, self._tolerance) for buffer in self._forces]
-                if any(force is None for force in found):
-                    continue
-                forces = np.array(found)
-            stamp_msg, position, velocity = self._pending.pop(stamp)
-            for older in [s for s in self._pending if s < stamp]:
-                del self._pending[older]
-                self.diagnostics.reject('unpaired', f'joint_states {older} ns skipped')
+        while (joined := self._join.pop_ready()) is not None:
+            stamp, (stamp_msg, position, velocity), (imu, forces) = joined
             self._estimate(stamp, stamp_msg, position, velocity, imu, forces)
 
     def _estimate(self, stamp, stamp_msg, position, velocity, imu, forces) -> None:
@@ -315,7 +307,7 @@ class StateEstimator(SuiteNode):
                           out.posture_rate):
             self.diagnostics.reject('estimation_failed', 'non-finite posture')
             return
-        self._last_stamp = stamp
+        self._join.last_answered = stamp
         # The control chain first; odometry feeds only the trajectory controller.
         self._publish_plane(stamp_msg, estimate)
         writer = self._posture_writer

@@ -30,11 +30,10 @@ from hylos_common.diagnostics import Diagnostics
 from hylos_common.messages import QOS, JointStateWriter, stamp_ns
 from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameters import ParameterTable, finite_number, finite_vector, one_of
+from hylos_common.stamp_join import answered_before
 from hylos_description.rotations import rpy_from_quaternion
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
-
-from hylos_posture.nodes.common import answered_before
 
 MODES = ('open_loop', 'closed_loop')
 # Named values of ``tracking_error`` (sensor_msgs/JointState, position field).
@@ -319,7 +318,7 @@ class TrajectoryController(SuiteNode):
         if not np.isfinite(pose).all():
             self.diagnostics.reject('bad_odom', 'non-finite pose')
             return
-        if answered_before(stamp, self._last_stamp, self._republish, self.diagnostics,
+        if answered_before(stamp, self._last_stamp, self._republish, self.diagnostics.reject,
                            'odom'):
             return
         if self._untimed is not None and self.core.path is None:
