@@ -1,5 +1,7 @@
 """Posture model: contact plane, direct kinematics, slope angles, slope posture (sec. 4)."""
 
+import time
+
 import numpy as np
 import pytest
 from hylos_description.geometry import load_default_geometry
@@ -11,6 +13,7 @@ from hylos_posture.model.posture import (
     average_contact_plane,
     direct_kinematics,
     leg_angles_for_posture,
+    legs_within_limits,
     longitudinal_slope,
     nominal_posture,
     printed_slope_posture,
@@ -128,6 +131,33 @@ def test_reachable_posture_clips_towards_nominal():
     assert leg_angles_for_posture(GEOMETRY, clipped).within_limits
     np.testing.assert_allclose(clipped[[0, 1, 3, 4, 5, 6]], nominal[[0, 1, 3, 4, 5, 6]])
 
+
+
+def test_legs_within_limits_is_the_leg_solution_of_each_posture():
+    rng = np.random.default_rng(5)
+    nominal = nominal_posture(GEOMETRY)
+    postures = nominal + rng.normal(scale=[0.3, 0.3, 0.08, 0.08, 0.08, 0.08, 0.08],
+                                    size=(400, 7))
+    for ground in (None, rotation_matrix(0.2, -0.3) @ np.array([0.0, 0.0, 1.0])):
+        batch = legs_within_limits(GEOMETRY, postures, ground)
+        one_by_one = [leg_angles_for_posture(GEOMETRY, p, ground).within_limits
+                      for p in postures]
+        np.testing.assert_array_equal(batch, one_by_one)
+        assert 0.2 < batch.mean() < 0.9     # both kinds are exercised
+
+
+def test_reachable_posture_of_an_unreachable_request_is_cheap_and_on_the_boundary():
+    """Issue 11 item 10: a new, unreachable posture_setpoint cost 32 leg solves."""
+    nominal = nominal_posture(GEOMETRY)
+    far = nominal + np.array([0.8, -0.5, 0.2, 0.1, 0.0, -0.1, 0.0])
+    start = time.process_time()
+    for _ in range(20):
+        clipped = reachable_posture(GEOMETRY, far)
+    cpu = (time.process_time() - start) / 20
+    assert leg_angles_for_posture(GEOMETRY, clipped).within_limits
+    beyond = clipped + 1e-4 * (far - nominal)
+    assert not leg_angles_for_posture(GEOMETRY, beyond).within_limits
+    assert cpu < 2e-3, cpu
 
 def test_state_velocity_follows_the_plane_and_moves_g_along_its_normal():
     c = Configuration.make(0.1, -0.2, geometry=GEOMETRY)

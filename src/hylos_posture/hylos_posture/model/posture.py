@@ -432,26 +432,56 @@ def printed_slope_posture(geometry, eta_s: float, theta_s: float, z_g=None, e_n=
     return np.concatenate(([0.0, -psi, z_g], half - shrink))
 
 
-def reachable_posture(geometry, posture, ground_normal=None, *, steps: int = 30
-                      ) -> np.ndarray:
+def legs_within_limits(geometry, postures, ground_normal=None) -> np.ndarray:
+    """:func:`leg_angles_for_posture` ``.within_limits`` (upright wheels, gamma = 0) of each
+    row of ``postures`` (k, 7), in one numpy pass: the search of :func:`reachable_posture`
+    costs a few calls instead of thirty. With gamma = 0 the wheel axis is y_p, so the rim
+    direction m_i is n projected on the x-z plane and m_i . n = |(n_x, n_z)|."""
+    postures = np.asarray(postures, dtype=float).reshape(-1, 7)
+    wx, wy, wz = Z_0 if ground_normal is None else validate_normals(ground_normal)[0]
+    cr, sr = np.cos(postures[:, 0]), np.sin(postures[:, 0])
+    cp, sp = np.cos(postures[:, 1]), np.sin(postures[:, 1])
+    # n = R(roll, pitch)^T N, R of eq. 3 with zero yaw
+    nx = cp * wx - sp * wz
+    ny = sp * sr * wx + cr * wy + cp * sr * wz
+    nz = sp * cr * wx - sr * wy + cp * cr * wz
+    l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
+    hips, e = geometry.hips, postures[:, 3:]
+    upright = np.abs(nz) >= 1e-9
+    nz = np.where(upright, nz, 1.0)
+    dz = ((-postures[:, 2:3] - nx[:, None] * e - ny[:, None] * hips[:, 1]
+           + radius * np.hypot(nx, nz)[:, None]) / nz[:, None])
+    dx = e - hips[:, 0]
+    cos_beta = (dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    beta = np.sign(geometry.beta_nominal) * np.arccos(np.clip(cos_beta, -1.0, 1.0))
+    alpha = np.arctan2(dz, dx) - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
+    alpha += 2.0 * np.pi * np.round((geometry.alpha_nominal - alpha) / (2.0 * np.pi))
+    return upright & np.all((np.abs(cos_beta) <= 1.0) & (alpha >= geometry.alpha_min)
+                            & (alpha <= geometry.alpha_max) & (beta >= geometry.beta_min)
+                            & (beta <= geometry.beta_max), axis=1)
+
+
+def reachable_posture(geometry, posture, ground_normal=None, *, levels: int = 3,
+                      samples: int = 32) -> np.ndarray:
     """Clip a posture to what the legs reach within their joint limits.
 
     If the requested posture is not reachable, returns the furthest point on the segment
-    from the nominal posture towards it whose legs are within limits (bisection), so the
-    direction of the request is kept. Returns the nominal posture if even that fails.
+    from the nominal posture towards it before the first one whose legs leave their
+    limits, so the direction of the request is kept: ``levels`` grids of ``samples``
+    steps, each within the step of the previous one where the limits were first left
+    (32^3: 3e-5 of the segment). Returns the nominal posture if even that fails.
     """
     posture = _posture_vector(posture)
-    if leg_angles_for_posture(geometry, posture, ground_normal).within_limits:
+    if legs_within_limits(geometry, posture, ground_normal)[0]:
         return posture
     start = nominal_posture(geometry)
-    low, high = 0.0, 1.0
-    if not leg_angles_for_posture(geometry, start, ground_normal).within_limits:
+    if not legs_within_limits(geometry, start, ground_normal)[0]:
         return start
-    for _ in range(steps):
-        middle = 0.5 * (low + high)
-        if leg_angles_for_posture(geometry, start + middle * (posture - start),
-                                  ground_normal).within_limits:
-            low = middle
-        else:
-            high = middle
+    low, high = 0.0, 1.0
+    for _ in range(levels):
+        s = np.linspace(low, high, samples + 1)
+        within = legs_within_limits(geometry, start + s[:, None] * (posture - start),
+                                    ground_normal)
+        first_out = int(np.argmin(within[1:])) + 1 if not within[1:].all() else samples
+        low, high = s[first_out - 1], s[first_out]
     return start + low * (posture - start)
