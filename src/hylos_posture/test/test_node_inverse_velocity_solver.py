@@ -504,3 +504,32 @@ def test_node_refuses_invalid_parameters(rig):
     assert node.get_parameter('cmd_vel_timeout').value == 0.5
     assert node.set_parameters([Parameter('contact_force_gain', value=0.0)])[0].successful
     assert node.core.contact_force_gain == 0.0
+
+
+def test_node_answers_a_repeat_on_every_output(rig):
+    """Issue 11 item 10: an answered lock-step repeat got joint_commands only, not the two
+    ros2_control topics."""
+    from std_msgs.msg import Float64MultiArray
+    node, probe, executor = rig
+    outputs = {'leg_velocity_controller/commands': [], 'steering_position_controller/commands':
+               [], 'joint_commands': []}
+    for topic, got in outputs.items():
+        kind = JointState if topic == 'joint_commands' else Float64MultiArray
+        probe.node.create_subscription(kind, topic, got.append, 10)
+    assert spin_until(executor, lambda: all(probe.node.count_publishers(t)
+                                            for t in outputs), 5.0)
+    probe.cmd_vel(5 * MS, 0.1)
+    spin_until(executor, lambda: node._cmd_vel.newest_stamp == 5 * MS, 5.0)
+    publish_inputs(probe, 10 * MS)
+    answer(probe, executor, 10 * MS)
+    assert spin_until(executor, lambda: all(len(got) == 1 for got in outputs.values()), 5.0)
+    publish_inputs(probe, 10 * MS, order=('rate',))    # the bridge republishing t_0
+    assert spin_until(executor, lambda: all(len(got) == 2 for got in outputs.values()), 5.0)
+    for got in outputs.values():
+        first, again = got
+        if isinstance(first, JointState):
+            assert first.header.stamp == again.header.stamp
+            first, again = first.velocity, again.velocity
+        else:
+            first, again = first.data, again.data
+        np.testing.assert_array_equal(np.asarray(first), np.asarray(again))

@@ -425,8 +425,7 @@ class InverseVelocitySolver(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_posture_rate', str(error))
             return
-        if not self._join.add(stamp, (msg.header.stamp, target, rate),
-                              lambda: self.command_pub.publish(self._writer.msg)):
+        if not self._join.add(stamp, (msg.header.stamp, target, rate), self._republish):
             return
         self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
         self._process()
@@ -514,10 +513,16 @@ class InverseVelocitySolver(SuiteNode):
         writer.velocity[_VELOCITY_COLUMNS] = u
         writer.position[_STEER_COLUMNS] = gamma
         self._held_gamma = gamma.copy()
-        self.command_pub.publish(writer.stamped(stamp_msg))
+        writer.stamped(stamp_msg)
+        self._legs_msg.data = [float(v) for v in u]
+        self._steer_msg.data = [float(v) for v in gamma]
+        self._republish()
+
+    def _republish(self) -> None:
+        """(Again) the last command on every output: a lock-step repeat of an answered
+        stamp gets the same answer on the ros2_control topics too."""
+        self.command_pub.publish(self._writer.msg)
         if self._controller_commands:
-            self._legs_msg.data = [float(v) for v in u]
-            self._steer_msg.data = [float(v) for v in gamma]
             self.legs_pub.publish(self._legs_msg)
             self.steer_pub.publish(self._steer_msg)
 
