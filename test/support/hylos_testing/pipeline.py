@@ -1,0 +1,200 @@
+"""The whole pipeline as a user runs it, with faults injected: the sim bridge and the four
+control nodes as installed executables in their own processes (the arguments
+run_scenario gives them), a reference path published, and the outcome watched from this
+process (ground truth, clock, commands, diagnostics).
+
+:meth:`PipelineRig.kill` sends SIGKILL to one process (no clean shutdown, no goodbye
+command), :meth:`PipelineRig.restart` starts it again with the same arguments. Every wait
+is bounded (wall clock) and every process is stopped by pid on exit.
+"""
+
+import math
+import os
+import signal
+import time
+from pathlib import Path
+
+from hylos_bringup.reference_path import path_message
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.run_scenario import CONTROL_NODES, ros_arguments
+from hylos_bringup.scenario import node_parameters, scenario_from_dict
+
+from hylos_bringup.config import config_path
+
+PACKAGES = {**{name: 'hylos_posture' for name in CONTROL_NODES},
+            'sim_bridge': 'hylos_sim_bridge'}
+NANO = 1_000_000_000
+
+
+def straight_scenario(length: float = 1.0, speed: float = 0.1, duration: float = 20.0,
+                      start_time: float = 1.0):
+    """Flat ground, a straight closed-loop path, nominal posture."""
+    return scenario_from_dict('faults', {
+        'duration': duration, 'seed': 1, 'terrain': {'type': 'flat'},
+        'trajectory': {'shape': 'straight', 'length': length, 'speed': speed,
+                       'controller': 'closed_loop', 'start_time': start_time},
+        'posture': {'mode': 'nominal'}})
+
+
+class PipelineRig:
+    """Context manager: every process started, the path delivered, t_0 released."""
+
+    def __init__(self, scenario, log_dir, mode: str = 'lockstep', bridge=None):
+        self.scenario = scenario
+        self.log_dir = Path(log_dir)
+        self.parameters = node_parameters(scenario)
+        self.parameters['sim_bridge'].update({'mode': mode, 'startup_observers': 1,
+                                              **(bridge or {})})
+        self.processes = {}
+        self.sim = 0.0            # newest clock (s)
+        self.truth = []           # (t, x, y, speed) of ground_truth/odom
+        self.commands = []        # (t, max |wheel rate|) of joint_commands
+        self.diagnostics = {}     # node name -> [DiagnosticStatus]
+        self._lease = None
+        self.context = None
+
+    def __enter__(self) -> 'PipelineRig':
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nav_msgs.msg import Odometry, Path
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        self._lease = lease_domain_id()
+        try:
+            self.env = ros_environment(self._lease.domain_id, self.log_dir / 'ros_log')
+            self.context = Context()
+            rclpy.init(context=self.context, domain_id=self._lease.domain_id)
+            self.node = rclpy.create_node('fault_rig', context=self.context)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+            n = self.node
+            n.create_subscription(Clock, 'clock', self._on_clock, qos)
+            n.create_subscription(Odometry, 'ground_truth/odom', self._on_truth, qos)
+            n.create_subscription(JointState, 'joint_commands', self._on_command, qos)
+            n.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics, qos)
+            self._path_pub = n.create_publisher(Path, 'reference_path', 10)
+            self._path = path_message(self.scenario)
+            for name in CONTROL_NODES:
+                self.start(name)
+            self.spin_until(lambda: set(CONTROL_NODES) <= set(n.get_node_names()), 60.0,
+                            'control nodes up')
+            self.deliver_path()
+            self.start('sim_bridge')
+            self.spin_until(lambda: self.sim > 0.05, 60.0, 'the bridge released t_0')
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import rclpy
+        for process in reversed(list(self.processes.values())):
+            process.stop()
+        if self.context is not None:
+            try:
+                self.executor.shutdown()
+                self.node.destroy_node()
+            finally:
+                rclpy.try_shutdown(context=self.context)
+                self.context = None
+        if self._lease is not None:
+            self._lease.release()
+            self._lease = None
+
+    # -- processes -------------------------------------------------------------------
+
+    def start(self, name: str) -> None:
+        args = ros_arguments(name, self.parameters[name], config_path('nodes.yaml'))
+        count = sum(1 for p in self.log_dir.glob(f'{name}*.log'))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.processes[name] = node_process(PACKAGES[name], name, self.env, args,
+                                            self.log_dir / f'{name}{count}.log').start()
+
+    def kill(self, name: str) -> float:
+        """SIGKILL to the process group of ``name``; the sim time it happened at."""
+        process = self.processes[name]
+        os.killpg(process.popen.pid, signal.SIGKILL)
+        process.popen.wait(10.0)
+        return self.sim
+
+    def restart(self, name: str) -> float:
+        """Start ``name`` again (same arguments); the sim time it happened at. A new
+        trajectory controller gets the path again, as publish_path republishes it."""
+        self.start(name)
+        if name == 'trajectory_controller':
+            self.spin_until(lambda: name in self.node.get_node_names(), 60.0, f'{name} up')
+            self.deliver_path()
+        return self.sim
+
+    def deliver_path(self) -> None:
+        def subscribed():
+            return any(info.node_name == 'trajectory_controller' for info in
+                       self.node.get_subscriptions_info_by_topic('/reference_path'))
+        self.spin_until(subscribed, 60.0, 'trajectory_controller subscribed to the path')
+        for _ in range(3):
+            self._path_pub.publish(self._path)
+            self.spin_for(0.1)
+
+    def log_tails(self) -> str:
+        return '\n'.join(f'--- {name}\n{p.log_tail()}' for name, p in self.processes.items())
+
+    # -- observation -----------------------------------------------------------------
+
+    def _on_clock(self, msg) -> None:
+        self.sim = max(self.sim, msg.clock.sec + msg.clock.nanosec / NANO)
+
+    def _on_truth(self, msg) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        p, v = msg.pose.pose.position, msg.twist.twist.linear
+        self.truth.append((t, p.x, p.y, math.hypot(v.x, v.y)))
+
+    def _on_command(self, msg) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        rates = [abs(v) for n, v in zip(msg.name, msg.velocity, strict=False)
+                 if n.endswith('wheel')]
+        self.commands.append((t, max(rates) if rates else math.nan))
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            self.diagnostics.setdefault(status.name, []).append(status)
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def spin_until(self, predicate, timeout: float, what: str = '') -> bool:
+        """Spin until ``predicate()`` (wall ``timeout``); raise with ``what`` and the logs
+        if given and it did not come."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                if what:
+                    raise TimeoutError(f'{what}: not within {timeout} s\n{self.log_tails()}')
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def run_to(self, sim: float, timeout: float = 120.0) -> None:
+        self.spin_until(lambda: self.sim >= sim, timeout, f'sim time {sim} s')
+
+    def speed_after(self, t: float, until: float = math.inf) -> list[tuple[float, float]]:
+        return [(s, v) for s, _, _, v in self.truth if t <= s <= until]
+
+    def stop_time(self, t: float, until: float, below: float = 0.01) -> float:
+        """Sim seconds from ``t`` until the true speed stays below ``below`` (m/s) up to
+        ``until``; inf if it never does."""
+        speeds = self.speed_after(t, until)
+        for k, (s, _) in enumerate(speeds):
+            if all(v < below for _, v in speeds[k:]):
+                return s - t
+        return math.inf
+
+    def moving_again(self, t: float, above: float = 0.03) -> float:
+        """Sim seconds from ``t`` until the true speed first exceeds ``above`` (m/s)."""
+        for s, v in self.speed_after(t):
+            if v > above:
+                return s - t
+        return math.inf
