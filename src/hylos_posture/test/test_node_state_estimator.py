@@ -4,6 +4,7 @@ stamp pairing and rejections (in-process, a fresh Context per test)."""
 import numpy as np
 import pytest
 import rclpy
+from hylos_common.diagnostics import WARN
 from hylos_common.messages import set_stamp, stamp_ns
 from hylos_description.geometry import JOINT_NAMES, load_default_geometry
 from hylos_description.rotations import rotation_matrix
@@ -170,3 +171,33 @@ def test_node_rejects_bad_and_out_of_order_input(rig):
     for msg in probe.history['posture'].values():
         assert np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.velocity))
     assert all(stamp_ns(m.header.stamp) in (30 * MS,) for m in probe.history['posture'].values())
+
+
+def test_node_rejects_absurd_values_and_future_stamps_without_touching_its_state(rig):
+    """Issue 11 items 1-2: a finite but absurd rate, gyro or force, and a stamp far ahead
+    of the clock, are rejected with a reason; the odometry and the newest stamp stay as
+    they were, and the next correct message is estimated."""
+    node, probe, executor = rig
+    odom = probe.history.setdefault('odom', {})
+    rates = forward(0.1)
+    probe.sensors(10 * MS, joint_velocity=rates)
+    assert spin_until(executor, lambda: 10 * MS in odom, 5.0)
+    before = node.core.position.copy()
+    cases = [('implausible_joint_states', dict(joint_velocity=np.full(16, 1e300))),
+             ('implausible_imu', dict(joint_velocity=rates, gyro=(0.0, 0.0, 1e300))),
+             ('implausible_contact_force',
+              dict(joint_velocity=rates, forces=np.full((4, 3), 1e6)))]
+    for k, (reason, sample) in enumerate(cases):
+        probe.sensors((20 + k) * MS, **sample)
+        assert spin_until(executor, lambda r=reason: r in node.diagnostics.rejected, 5.0)
+    # 1000 s ahead of the clock (sim time, no clock yet: 0): rejected, not adopted.
+    probe.sensors(1000 * 1000 * MS, joint_velocity=rates)
+    assert spin_until(executor, lambda: 'future_stamp' in node.diagnostics.rejected, 5.0)
+    spin_until(executor, lambda: False, 0.1)
+    assert set(odom) == {10 * MS}
+    np.testing.assert_array_equal(node.core.position, before)
+    probe.sensors(30 * MS, joint_velocity=rates)
+    assert spin_until(executor, lambda: 30 * MS in odom, 5.0)
+    assert 0.0 < odom[30 * MS].pose.pose.position.x < 0.01
+    assert 'out_of_order' not in node.diagnostics.rejected
+    assert node.diagnostics.status().level == WARN

@@ -1,10 +1,34 @@
 """What the four control nodes share beyond :mod:`hylos_common`: the contact-plane
-orientation and the bookkeeping of the contact-plane and contact-force inputs."""
+orientation, the bookkeeping of the contact-plane and contact-force inputs, and the
+window that keeps a future stamp from being adopted as the newest."""
 
 import numpy as np
 from hylos_common.diagnostics import Diagnostics
 from hylos_common.messages import stamp_ns
 from hylos_common.stamp_join import StampedBuffer
+
+from hylos_posture.model.plausibility import InputBounds
+
+# ns: a stamp further ahead of the node's clock is not believed (DESIGN.md section 5, "Time
+# faults"). Wide enough for the clock to lag the sensors of its own step.
+FUTURE_WINDOW = 1_000_000_000
+
+
+class StampWindow:
+    """Rejects stamps more than FUTURE_WINDOW ahead of the node's clock: adopted as "the
+    newest", one such stamp would make every later, correct message out of order."""
+
+    def __init__(self, node, diagnostics: Diagnostics):
+        self._clock = node.get_clock()
+        self._diagnostics = diagnostics
+
+    def ahead(self, stamp: int, topic: str) -> bool:
+        now = self._clock.now().nanoseconds
+        if stamp - now <= FUTURE_WINDOW:
+            return False
+        self._diagnostics.reject('future_stamp', f'{topic} stamped {stamp * 1e-9:.3f} s, '
+                                 f'clock at {now * 1e-9:.3f} s')
+        return True
 
 
 def plane_quaternion(normal: np.ndarray) -> np.ndarray:
@@ -36,14 +60,18 @@ def store_contact_plane(buffer: StampedBuffer, msg, diagnostics: Diagnostics) ->
     return True
 
 
-def store_contact_force(buffer: StampedBuffer, leg: str, msg, diagnostics: Diagnostics
-                        ) -> bool:
+def store_contact_force(buffer: StampedBuffer, leg: str, msg, diagnostics: Diagnostics,
+                        bounds: InputBounds) -> bool:
     """Put the force of a ``contact_forces/<leg>`` WrenchStamped in ``buffer`` by stamp;
-    False (and a rejection in diagnostics) when it is non-finite or out of order."""
+    False (and a rejection in diagnostics) when it is non-finite, implausible or out of
+    order."""
     f = msg.wrench.force
     force = np.array([f.x, f.y, f.z])
     if not np.isfinite(force).all():
         diagnostics.reject('bad_contact_force', f'{leg}: non-finite')
+        return False
+    if (reason := bounds.force(force)) is not None:
+        diagnostics.reject('implausible_contact_force', f'{leg}: {reason}')
         return False
     if not buffer.add(stamp_ns(msg.header.stamp), force):
         diagnostics.reject('out_of_order', f'contact_forces/{leg} stamp')

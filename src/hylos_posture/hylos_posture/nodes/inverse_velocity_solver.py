@@ -57,8 +57,9 @@ from hylos_posture.model.control import (
 )
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.state_velocity import state_velocity
-from hylos_posture.nodes.common import store_contact_force, store_contact_plane
+from hylos_posture.nodes.common import StampWindow, store_contact_force, store_contact_plane
 
 NAN = float('nan')
 # rad (and unit-normal components): f_0 and the twist mode d change by well under 1 %
@@ -297,6 +298,8 @@ class InverseVelocitySolver(SuiteNode):
               'leg_velocity_controller/commands and steering_position_controller/commands')
         p.start()
 
+        self._bounds = InputBounds.from_geometry(self.geometry)
+        self._window = StampWindow(self, self.diagnostics)
         self._joints = JointIndex(JOINT_NAMES)
         self._posture_index = JointIndex(POSTURE_NAMES)
         self._rate_index = JointIndex(POSTURE_NAMES)
@@ -369,6 +372,11 @@ class InverseVelocitySolver(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_joint_states', str(error))
             return
+        if (reason := self._bounds.joints(position)) is not None:
+            self.diagnostics.reject('implausible_joint_states', reason)
+            return
+        if self._window.ahead(stamp, 'joint_states'):
+            return
         if not self._joint_states.add(stamp, position):
             self.diagnostics.reject('out_of_order', f'joint_states stamp {stamp} ns')
             return
@@ -389,18 +397,29 @@ class InverseVelocitySolver(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_posture', str(error))
             return
-        if not self._postures.add(stamp_ns(msg.header.stamp), posture):
+        if (reason := self._bounds.posture(posture)) is not None:
+            self.diagnostics.reject('implausible_posture', reason)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if self._window.ahead(stamp, 'posture'):
+            return
+        if not self._postures.add(stamp, posture):
             self.diagnostics.reject('out_of_order', 'posture stamp')
             return
         if self._join:
             self._process()
 
     def _on_plane(self, msg: PoseStamped) -> None:
+        if self._window.ahead(stamp_ns(msg.header.stamp), 'contact_plane'):
+            return
         if store_contact_plane(self._planes, msg, self.diagnostics) and self._join:
             self._process()
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
-        if not store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics):
+        if self._window.ahead(stamp_ns(msg.header.stamp), f'contact_forces/{LEGS[leg]}'):
+            return
+        if not store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics,
+                                   self._bounds):
             return
         if self._join and self.core.contact_force_gain > 0.0:
             self._process()
@@ -412,6 +431,8 @@ class InverseVelocitySolver(SuiteNode):
             self.diagnostics.reject('bad_cmd_vel', 'non-finite')
             return
         stamp = stamp_ns(msg.header.stamp)
+        if self._window.ahead(stamp, 'cmd_vel'):
+            return
         if self.cmd_vel_sync.receive(stamp, value) is None:
             self.diagnostics.reject('out_of_order', f'cmd_vel stamp {stamp} ns')
             return
@@ -424,6 +445,11 @@ class InverseVelocitySolver(SuiteNode):
             target, rate = self._rate_index.read(msg, need_velocity=True)
         except ValueError as error:
             self.diagnostics.reject('bad_posture_rate', str(error))
+            return
+        if (reason := self._bounds.posture(target)) is not None:
+            self.diagnostics.reject('implausible_posture_rate', reason)
+            return
+        if self._window.ahead(stamp, 'posture_rate'):
             return
         if not self._join.add(stamp, (msg.header.stamp, target, rate), self._republish):
             return

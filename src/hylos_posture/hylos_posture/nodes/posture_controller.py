@@ -31,13 +31,14 @@ from hylos_description.rotations import rotation_matrix
 from sensor_msgs.msg import JointState
 
 from hylos_posture.model.control import posture_rate
+from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.posture import (
     nominal_posture,
     reachable_posture,
     slope_angles,
     slope_posture,
 )
-from hylos_posture.nodes.common import store_contact_plane
+from hylos_posture.nodes.common import StampWindow, store_contact_plane
 
 MODES = ('nominal', 'slope', 'commanded', 'off')
 DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s
@@ -150,6 +151,8 @@ class PostureController(SuiteNode):
 
         self._posture_index = JointIndex(POSTURE_NAMES)
         self._setpoint_index = JointIndex(POSTURE_NAMES)
+        self._bounds = InputBounds.from_geometry(self.geometry)
+        self._window = StampWindow(self, self.diagnostics)
         self._planes = StampedBuffer()
         self._join = StampJoin('posture', self._planes.find, self.diagnostics.reject)
         self._setpoint = None
@@ -176,9 +179,14 @@ class PostureController(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_setpoint', str(error))
             return
+        if (reason := self._bounds.posture(setpoint)) is not None:
+            self.diagnostics.reject('implausible_setpoint', reason)
+            return
         self._setpoint = setpoint
 
     def _on_plane(self, msg: PoseStamped) -> None:
+        if self._window.ahead(stamp_ns(msg.header.stamp), 'contact_plane'):
+            return
         if store_contact_plane(self._planes, msg, self.diagnostics) and self._join:
             self._process()
 
@@ -188,6 +196,11 @@ class PostureController(SuiteNode):
             posture, _ = self._posture_index.read(msg, need_velocity=False)
         except ValueError as error:
             self.diagnostics.reject('bad_posture', str(error))
+            return
+        if (reason := self._bounds.posture(posture)) is not None:
+            self.diagnostics.reject('implausible_posture', reason)
+            return
+        if self._window.ahead(stamp, 'posture'):
             return
         if self._join.add(stamp, (msg.header.stamp, posture),
                           lambda: self.rate_pub.publish(self._writer.msg)):

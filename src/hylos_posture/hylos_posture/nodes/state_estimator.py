@@ -32,12 +32,13 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
 from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.posture import PostureEstimate, direct_kinematics, longitudinal_slope
 from hylos_posture.model.rotations import t_phi
 from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
-from hylos_posture.nodes.common import plane_quaternion, store_contact_force
+from hylos_posture.nodes.common import StampWindow, plane_quaternion, store_contact_force
 
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (
@@ -205,6 +206,8 @@ class StateEstimator(SuiteNode):
         p.start()
 
         self._joints = JointIndex(JOINT_NAMES)
+        self._bounds = InputBounds.from_geometry(self.geometry)
+        self._window = StampWindow(self, self.diagnostics)
         self._imu = StampedBuffer()
         self._forces = [StampedBuffer() for _ in LEGS]
         self._join = StampJoin('joint_states', self._sensors_of, self.diagnostics.reject)
@@ -243,6 +246,11 @@ class StateEstimator(SuiteNode):
         except ValueError as error:
             self.diagnostics.reject('bad_joint_states', str(error))
             return
+        if (reason := self._bounds.joints(position, velocity)) is not None:
+            self.diagnostics.reject('implausible_joint_states', reason)
+            return
+        if self._window.ahead(stamp, 'joint_states'):
+            return
         if self._join.add(stamp, (msg.header.stamp, position, velocity), self._republish):
             self._process()
 
@@ -258,15 +266,23 @@ class StateEstimator(SuiteNode):
         if not all_finite(gyro, rpy):
             self.diagnostics.reject('bad_imu', 'non-finite angular velocity')
             return
-        if not self._imu.add(stamp_ns(msg.header.stamp), (rpy[0], rpy[1], gyro)):
+        if (reason := self._bounds.imu(gyro)) is not None:
+            self.diagnostics.reject('implausible_imu', reason)
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        if self._window.ahead(stamp, 'imu'):
+            return
+        if not self._imu.add(stamp, (rpy[0], rpy[1], gyro)):
             self.diagnostics.reject('out_of_order', 'imu stamp')
             return
         if self._join:
             self._process()
 
     def _on_force(self, leg: int, msg: WrenchStamped) -> None:
-        if store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics) \
-                and self._join:
+        if self._window.ahead(stamp_ns(msg.header.stamp), f'contact_forces/{LEGS[leg]}'):
+            return
+        if store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics,
+                               self._bounds) and self._join:
             self._process()
 
     def _republish(self) -> None:

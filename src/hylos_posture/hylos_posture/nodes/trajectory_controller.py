@@ -35,6 +35,8 @@ from hylos_description.rotations import rpy_from_quaternion
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
 
+from hylos_posture.nodes.common import StampWindow
+
 MODES = ('open_loop', 'closed_loop')
 # Named values of ``tracking_error`` (sensor_msgs/JointState, position field).
 ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
@@ -46,6 +48,8 @@ ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
 JUMP_DISTANCE = 0.05
 JUMP_YAW = 0.1
 JUMP_MAX_GAP = 0.2
+# m: an odometric or path position beyond this is a broken estimator or a typo.
+ODOM_BOUND = 1e6
 
 
 def wrap_angle(angle: float) -> float:
@@ -244,6 +248,7 @@ class TrajectoryController(SuiteNode):
         p.add('odom_frame', 'odom', 'frame the reference path must be given in')
         p.start()
 
+        self._window = StampWindow(self, self.diagnostics)
         self._last_stamp = None
         self._last_pose = None
         self._untimed = None
@@ -279,6 +284,8 @@ class TrajectoryController(SuiteNode):
             return
         try:
             times, xy, yaw = path_arrays(msg)
+            if len(xy) and np.max(np.abs(xy)) > ODOM_BOUND:
+                raise ValueError(f'a position beyond {ODOM_BOUND:g} m')
             if np.all(times == 0.0):
                 untimed = (xy, np.unwrap(yaw))
                 same = (self._untimed is not None and self.core.path is not None
@@ -317,6 +324,12 @@ class TrajectoryController(SuiteNode):
         pose = np.array([p.x, p.y, yaw])
         if not np.isfinite(pose).all():
             self.diagnostics.reject('bad_odom', 'non-finite pose')
+            return
+        if np.max(np.abs(pose[:2])) > ODOM_BOUND:
+            self.diagnostics.reject('implausible_odom', f'position {pose[:2].tolist()} beyond '
+                                    f'{ODOM_BOUND:g} m')
+            return
+        if self._window.ahead(stamp, 'odom'):
             return
         if answered_before(stamp, self._last_stamp, self._republish, self.diagnostics.reject,
                            'odom'):
