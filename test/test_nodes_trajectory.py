@@ -56,11 +56,11 @@ def tick(rig, stamp, x=0.0, y=0.0, yaw=0.0, timeout=5.0):
             np.asarray(history['tracking_error'][stamp].position))
 
 
-def tick_until_moving(rig, stamp, step, timeout=10.0):
-    """Tick from ``stamp`` every ``step`` ns until cmd_vel moves (the path has arrived);
-    the stamp of that tick."""
+def tick_until_moving(rig, stamp, step, timeout=10.0, x=0.0):
+    """Tick from ``stamp`` every ``step`` ns (odometry at ``x``) until cmd_vel moves (the
+    path has arrived); the stamp of that tick."""
     deadline = time.monotonic() + timeout
-    while tick(rig, stamp)[0][0] <= 0.0:
+    while tick(rig, stamp, x=x)[0][0] <= 0.0:
         assert time.monotonic() < deadline, 'the reference_path never took effect'
         stamp += step
     return stamp
@@ -71,7 +71,8 @@ def test_path_following_in_closed_loop_then_open_loop(rig):
     tick(rig, T0, timeout=20.0)
     rig.probe.path_pub.publish(path_msg([T0 + S, T0 + 3 * S], [(0.0, 0.0), (0.4, 0.0)]))
     # The controller has the path once a tick inside it gives the feed-forward.
-    mid = tick_until_moving(rig, T0 + 2 * S, 1)   # half way along, at x = 0.2
+    # Half way along, at x = 0.2 (odometry that teleports would be an estimator restart).
+    mid = tick_until_moving(rig, T0 + 2 * S, 1, x=0.2)
     velocity, errors = tick(rig, mid + 10, x=0.2)
     np.testing.assert_allclose(velocity, [0.2, 0.0, 0.0], atol=1e-6)
     # 5 cm left of the path and turned: cross-track and heading feedback.

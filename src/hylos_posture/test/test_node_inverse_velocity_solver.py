@@ -533,3 +533,38 @@ def test_node_answers_a_repeat_on_every_output(rig):
         else:
             first, again = first.data, again.data
         np.testing.assert_array_equal(np.asarray(first), np.asarray(again))
+
+
+def test_node_commands_stay_within_the_limits_whatever_comes_in(rig):
+    """Issue 11 item 4: a held or failed solve copied the measured steering, out of its
+    limits, into the command. Every output is finite and within hylos.yaml's limits, and
+    each correction is counted in diagnostics since start and in the last period."""
+    from std_msgs.msg import Float64MultiArray
+    node, probe, executor = rig
+    steering = []
+    probe.node.create_subscription(Float64MultiArray, 'steering_position_controller/commands',
+                                   steering.append, 10)
+    assert spin_until(executor, lambda: probe.node.count_publishers(
+        'steering_position_controller/commands') > 0, 5.0)
+    g = GEOMETRY
+    measured = np.array([2.2, -2.2, 0.3, g.steer_max])     # within the plausibility margin
+    probe.sensors(10 * MS, gamma=measured)
+    probe.sensors(200 * MS, gamma=measured)                 # no posture_rate: stop, held
+    _, gamma, _, _ = answer(probe, executor, 200 * MS)
+    np.testing.assert_array_equal(gamma, [g.steer_max, g.steer_min, 0.3, g.steer_max])
+    assert spin_until(executor, lambda: steering, 5.0)
+    assert list(steering[-1].data) == list(gamma)
+    total, last_period, _ = node.diagnostics.events['steering_clipped']
+    assert total == last_period == 1
+    # Whatever reaches the publisher (a broken model), the command is finite and bounded.
+    u, clipped = node._within_limits(np.array([1e30, -1e30, np.nan] * 4),
+                                     np.array([np.nan, 1e30, -1e30, 0.1]))
+    assert np.all(np.isfinite(u)) and np.all(np.isfinite(clipped))
+    assert np.all(np.abs(u) <= np.tile([g.leg_rate, g.leg_rate, g.wheel_rate], 4))
+    assert np.all((clipped >= g.steer_min) & (clipped <= g.steer_max))
+    assert node.diagnostics.events['command_not_finite'][0] == 2
+    node.diagnostics.publish()     # a report: the period's counts restart, totals stay
+    status = node.diagnostics.status()
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['steering_clipped.total'] == '2' and values['steering_clipped.last_period'] \
+        == '0'

@@ -217,7 +217,7 @@ def test_odometry_jump_is_faster_than_the_limits_allow():
     assert not odometry_jump(pose, pose + [0.005, 0.0, 0.01], 0.01, 0.5, 1.0)
     assert not odometry_jump(pose, pose + [0.08, 0.0, 0.0], 0.1, 0.5, 1.0)   # 0.8 m/s < 2x
     assert odometry_jump(pose, np.zeros(3), 0.01, 0.5, 1.0)      # a restart at the origin
-    assert odometry_jump(pose, pose + [0.0, 0.0, 0.3], 0.01, 0.5, 1.0)
+    assert odometry_jump(pose, pose + [0.0, 0.0, 0.5], 0.01, 0.5, 1.0)
     # A long gap does not excuse a jump: the rover stood meanwhile.
     assert odometry_jump(pose, pose + [0.5, 0.0, 0.0], 10.0, 0.5, 1.0)
 

@@ -23,6 +23,10 @@ from hylos_posture.model.statics import GRAVITY, contact_forces
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import Imu, JointState
 
+# ns a stamp of the probe may run ahead of the wall clock (the nodes' clock): half the
+# nodes' window (hylos_posture.nodes.common.FUTURE_WINDOW).
+STAMP_LEAD = 500_000_000
+
 
 def spin_until(executor, predicate: Callable[[], bool], timeout: float) -> bool:
     """Spin ``executor`` until ``predicate()`` holds or ``timeout`` (wall s) passes."""
@@ -278,8 +282,13 @@ class ProbeRig:
         return self._stamp
 
     def advance_stamp(self, period_ns: int) -> int:
-        """Exactly one period after the last stamp, whatever the wall clock says."""
+        """Exactly one period after the last stamp, whatever the wall clock says; at most
+        STAMP_LEAD ahead of it, though (this process waits): the nodes reject stamps
+        further ahead of their clock, as a robot's never are."""
         self._stamp += period_ns
+        ahead = self._stamp - time.time_ns() - STAMP_LEAD
+        if ahead > 0:
+            self.spin_for(ahead * 1e-9)
         return self._stamp
 
     def spin_for(self, seconds: float) -> None:

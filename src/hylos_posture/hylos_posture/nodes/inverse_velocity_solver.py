@@ -299,6 +299,8 @@ class InverseVelocitySolver(SuiteNode):
         p.start()
 
         self._bounds = InputBounds.from_geometry(self.geometry)
+        g = self.geometry
+        self._rate_limits = np.tile([g.leg_rate, g.leg_rate, g.wheel_rate], 4)   # u order
         self._window = StampWindow(self, self.diagnostics)
         self._joints = JointIndex(JOINT_NAMES)
         self._posture_index = JointIndex(POSTURE_NAMES)
@@ -525,16 +527,48 @@ class InverseVelocitySolver(SuiteNode):
                                           normals=normal)
             command = self.core.solve(configuration, normal, cmd_vel, rate, forces, stamp)
         except (ValueError, np.linalg.LinAlgError) as error:
-            command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, str(error))
+            command = JointCommand(np.zeros(12), self._hold_gamma(legs[:, 2]), False,
+                                   str(error))
         if not all_finite(command.u, command.gamma):
-            command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, 'non-finite solution')
+            command = JointCommand(np.zeros(12), self._hold_gamma(legs[:, 2]), False,
+                                   'non-finite solution')
+        if not command.success:
+            self.diagnostics.event('solve_failed', command.reason)
         self._join.last_answered = stamp
         self._stopped_for = None
         self.diagnostics.condition('stale', None)
         self._publish(stamp_msg, command.u, command.gamma)
         self._update_diagnostics(command)
 
+    def _hold_gamma(self, measured: np.ndarray) -> np.ndarray:
+        """The steering to hold: the last command, else the measured angles."""
+        return (self._held_gamma if self._held_gamma is not None else measured).copy()
+
+    def _within_limits(self, u: np.ndarray, gamma: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """The last line of defence (DESIGN.md section 6): whatever the inputs and the
+        solve, every command is finite, the rates within hylos.yaml's limits and the
+        steering within [steer_min, steer_max]. Each correction is counted in
+        diagnostics; the solve's own saturation normally leaves nothing to do here."""
+        g = self.geometry
+        if not all_finite(u):
+            self.diagnostics.event('command_not_finite', 'joint rates: zero')
+            u = np.zeros(12)
+        if not all_finite(gamma):
+            self.diagnostics.event('command_not_finite', 'steering: held')
+            held = self._held_gamma if self._held_gamma is not None else np.zeros(4)
+            gamma = np.where(np.isfinite(gamma), gamma, held)
+        if np.any(np.abs(u) > self._rate_limits * (1.0 + 1e-9)):
+            self.diagnostics.event('rate_clipped', f'max |u| {np.max(np.abs(u)):.4g}')
+            u = np.clip(u, -self._rate_limits, self._rate_limits)
+        if np.any(gamma < g.steer_min) or np.any(gamma > g.steer_max):
+            self.diagnostics.event('steering_clipped', f'gamma {gamma.round(3).tolist()} '
+                                   f'to [{g.steer_min}, {g.steer_max}]')
+            gamma = np.clip(gamma, g.steer_min, g.steer_max)
+        return u, gamma
+
     def _publish(self, stamp_msg, u: np.ndarray, gamma: np.ndarray) -> None:
+        u, gamma = self._within_limits(u, gamma)
         writer = self._writer
         writer.velocity[_VELOCITY_COLUMNS] = u
         writer.position[_STEER_COLUMNS] = gamma

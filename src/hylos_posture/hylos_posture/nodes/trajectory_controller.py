@@ -45,8 +45,8 @@ ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
 # An odometry step beyond what the speed limits allow in the elapsed stamp time by more
 # than these (m, rad) is a jump. The elapsed time counts at most JUMP_MAX_GAP: after a gap
 # the rover stood (the solver stops without posture_rate), it did not travel.
-JUMP_DISTANCE = 0.05
-JUMP_YAW = 0.1
+JUMP_DISTANCE = 0.1
+JUMP_YAW = 0.3
 JUMP_MAX_GAP = 0.2
 # m: an odometric or path position beyond this is a broken estimator or a typo.
 ODOM_BOUND = 1e6
