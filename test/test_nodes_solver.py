@@ -1,5 +1,5 @@
 """Topic level: the inverse_velocity_solver executable alone, fed directly with what the
-estimator and the posture controller would send; its safety behaviour (DESIGN.md sec. 6):
+estimator and the posture controller would send; its safety behaviour (docs/design.md, Safety):
 time-outs in stamp time, rejections in diagnostics, a zero command on shutdown."""
 
 import signal

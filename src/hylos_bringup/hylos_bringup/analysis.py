@@ -1,4 +1,4 @@
-"""From a run's bag to its time series and summary (DESIGN.md sec. 7).
+"""From a run's bag to its time series and summary (docs/design.md, Scenarios and reports).
 
 The time series has one row per control step (the stamps of ``ground_truth/odom``); every
 other topic is joined on the latest sample stamped at or before that step. The figures
@@ -63,8 +63,8 @@ def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '
 
 
 def _command_nan_ok(message) -> bool:
-    """joint_commands carries NaN exactly in the unused field (DESIGN.md sec. 4): position
-    of the velocity-controlled joints, velocity of the steering joints."""
+    """joint_commands carries NaN exactly in the unused field (docs/design.md, Topic
+    contract): position of the velocity-controlled joints, velocity of the steering joints."""
     for k, name in enumerate(message.name):
         steer = name.endswith('_steer')
         used = message.position[k] if steer else message.velocity[k]
@@ -289,7 +289,8 @@ def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int =
 
 def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor: float,
               stability=None) -> dict:
-    """The figures of DESIGN.md sec. 7 (angles in degrees, lengths in metres)."""
+    """The figures of docs/design.md, "Scenarios and reports" (angles in degrees, lengths
+    in metres)."""
     t = columns['t']
     settle = scenario.metrics.settle_time
     roll_max, roll_rms = metrics.attitude_errors(t, columns['gt_roll'], columns['desired_roll'],

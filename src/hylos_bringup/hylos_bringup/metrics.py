@@ -1,4 +1,5 @@
-"""Figures of a run, from ground truth (DESIGN.md sec. 7): pure numpy on time series.
+"""Figures of a run, from ground truth (docs/design.md, Scenarios and reports): pure numpy
+on time series.
 
 Every function takes arrays sampled at the control steps (time ``t`` in sim seconds) and
 returns plain floats, so the summary is JSON and two runs compare exactly. Angles in the

@@ -2,11 +2,11 @@
 
 The bridge and the four control nodes run as separate processes, the installed
 executables ``ros2 run`` starts, each with nodes.yaml and the scenario's overrides, in a
-ROS domain leased for this run, with the bridge in lock-step (DESIGN.md sec. 5). The
-runner itself only records every topic to an MCAP bag, publishes the planned path and
+ROS domain leased for this run, with the bridge in lock-step (docs/design.md, Pipeline and
+time). The runner itself only records every topic to an MCAP bag, publishes the planned path and
 watches the simulated clock; when the scenario's duration has passed it stops every
 process by pid and writes ``results/<scenario>/<YYYYmmdd-HHMMSS>/``: ``summary.json``,
-``timeseries.csv``, the plots and ``bag/`` (DESIGN.md sec. 7).
+``timeseries.csv``, the plots and ``bag/`` (docs/design.md, Scenarios and reports).
 
 Order of start-up, chosen so that discovery time never changes the run: the four nodes
 first; then the path, republished until the trajectory controller has it; then the
@@ -38,8 +38,8 @@ from hylos_bringup.scenario import (
 
 CONTROL_NODES = ('state_estimator', 'posture_controller', 'trajectory_controller',
                  'inverse_velocity_solver')
-# Topics the bridge and nodes serve (DESIGN.md sec. 4), subscribed before anything starts
-# so that the bag misses no message; others are found by polling the graph.
+# Topics the bridge and nodes serve (docs/design.md, Topic contract), subscribed before
+# anything starts so that the bag misses no message; others are found by polling the graph.
 KNOWN_TOPICS = {
     'clock': 'rosgraph_msgs/msg/Clock',
     'joint_states': 'sensor_msgs/msg/JointState',

@@ -1,4 +1,5 @@
-"""Scenario files: terrain, start pose, trajectory, posture mode and duration (DESIGN.md sec. 7).
+"""Scenario files: terrain, start pose, trajectory, posture mode and duration
+(docs/design.md, Scenarios and reports).
 
 A scenario is a YAML file in ``config/scenarios/`` (or any path). Loading validates every
 field and raises ``ValueError`` naming the offending key, so a typo never starts a run.

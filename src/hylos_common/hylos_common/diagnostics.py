@@ -14,7 +14,7 @@ OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, Diagnostic
 
 class Diagnostics:
     """A node's health, published on ``diagnostics`` at 1 Hz (node clock: sim time when
-    use_sim_time is set), plus throttled log lines for rejected input (DESIGN.md sec. 6).
+    use_sim_time is set), plus throttled log lines for rejected input (docs/design.md, Safety).
     """
 
     def __init__(self, node, hardware_id: str = 'hylos', period: float = 1.0,

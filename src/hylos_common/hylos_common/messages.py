@@ -11,7 +11,7 @@ import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-# DESIGN.md section 4: reliable, keep-last 10, volatile on every suite topic.
+# docs/design.md, Topic contract: reliable, keep-last 10, volatile on every suite topic.
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 

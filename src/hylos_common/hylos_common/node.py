@@ -199,7 +199,7 @@ def run_nodes(node_classes, args=None, description: str | None = None) -> None:
     prints ``description`` (default: the first node's module docstring) and starts nothing.
 
     rclpy's own signal handler would shut the context down before the nodes could say
-    goodbye; the solver must publish a zero command on the way out (DESIGN.md sec. 6), so
+    goodbye; the solver must publish a zero command on the way out (docs/design.md, Safety), so
     SIGINT and SIGTERM raise KeyboardInterrupt here and ``on_shutdown()`` runs while the
     context is still valid.
     """

@@ -1,4 +1,4 @@
-"""URDF of the Hylos rover, generated from hylos.yaml (DESIGN.md section 3).
+"""URDF of the Hylos rover, generated from hylos.yaml (docs/design.md, Conventions).
 
 Per leg the chain is base_link -> ``{leg}_alpha`` (at the hip h_i, axis -y) -> link 1
 (along its +x at zero angle) -> ``{leg}_beta`` (at (L1, 0, 0), axis -y) -> link 2 ->

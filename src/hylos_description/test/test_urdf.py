@@ -1,4 +1,4 @@
-"""The generated URDF follows DESIGN.md section 3 to the letter: names, axes, masses,
+"""The generated URDF follows docs/design.md, "Conventions", to the letter: names, axes, masses,
 limits, and PyBullet's wheel centres are eq. 20 for any leg angles."""
 
 import math

@@ -197,7 +197,7 @@ def test_slip_velocity_is_velocity_of_material_contact_point(seed):
 
 def test_paper_model_misses_the_link_rotation():
     """exact=False (eq. 8-9) gives a different slip for a leg-rate command: the 9 mm/s
-    kind of error DESIGN.md reports for a half-wheelbase change."""
+    kind of error docs/design.md (Conventions) reports for a half-wheelbase change."""
     c = Configuration.nominal(GEOMETRY)
     rates = np.zeros(16)
     rates[0], rates[1] = 0.1, -0.1

@@ -346,9 +346,9 @@ def run_shuffled(node, probe, executor):
 
 
 def test_node_same_stamped_inputs_give_the_same_commands_whatever_the_arrival(rig):
-    """DESIGN.md sec. 5: the cmd_vel of t_k-1 (waited for), the forces of t_k (waited for)
-    and repeats of t_0 (no state advances) make the commands a function of the stamped
-    inputs alone. Before the wait, a late cmd_vel left t_k on the cmd_vel of t_k-2."""
+    """docs/design.md, Pipeline and time: the cmd_vel of t_k-1 (waited for), the forces of
+    t_k (waited for) and repeats of t_0 (no state advances) make the commands a function of
+    the stamped inputs alone. Before the wait, a late cmd_vel left t_k on the cmd_vel of t_k-2."""
     reference = run_in_order(*rig)
     assert rig[0].core.contact_force_gain > 0.0
     with solver_rig() as shuffled:

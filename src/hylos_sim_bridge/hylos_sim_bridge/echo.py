@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 def command_message(alpha_rate=0.0, beta_rate=0.0, steer=0.0, wheel_rate=0.0) -> JointState:
     """A ``joint_commands`` message: rates for alpha, beta, wheel, angles for steer, NaN
-    in the unused fields (DESIGN.md section 4). Scalars apply to all four legs."""
+    in the unused fields (docs/design.md, Topic contract). Scalars apply to all four legs."""
     velocity = np.full(16, math.nan)
     position = np.full(16, math.nan)
     velocity[0::4] = alpha_rate

@@ -1,4 +1,5 @@
-"""The ``sim_bridge`` node: the simulated Hylos behind the hardware topics (DESIGN.md 4-6).
+"""The ``sim_bridge`` node: the simulated Hylos behind the hardware topics
+(docs/design.md: Topic contract, Pipeline and time, Safety).
 
 It wraps a :class:`~hylos_sim_bridge.world.HylosWorld` and serves what a real Hylos
 driver serves (``joint_states``, ``imu``, ``contact_forces/{leg}``, ``joint_commands``)

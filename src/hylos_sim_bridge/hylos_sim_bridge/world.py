@@ -3,7 +3,7 @@
 :class:`HylosWorld` takes a ``BulletClient`` (DIRECT by default, GUI on request), loads
 the terrain and the URDF of :mod:`hylos_description.urdf`, spawns the rover settled on
 the ground, applies joint commands within the limits of hylos.yaml, steps the physics
-and returns a :class:`Readings` of every sensor (DESIGN.md sections 3 and 4).
+and returns a :class:`Readings` of every sensor (docs/design.md: Conventions, Topic contract).
 """
 
 import functools
@@ -503,7 +503,7 @@ class HylosWorld:
         return forces, torques, slip, in_contact, body_contact
 
     def _wheel_slip(self, normals: np.ndarray, links: np.ndarray) -> np.ndarray:
-        """Speed of each wheel's material rim point p = c - r m (DESIGN.md section 3,
+        """Speed of each wheel's material rim point p = c - r m (docs/design.md, Conventions,
         m = the contact normal projected on the wheel plane) relative to the ground,
         tangent to it, (steps, 4), from the force-weighted normals (steps, 4, 3) in odom
         and the wheel link states of those steps (:meth:`_contacts`). A wheel in the air

@@ -1,5 +1,5 @@
-"""The bridge node in this process: command parsing, parameter validation (DESIGN.md
-section 6), bad start-up parameters refused with a reason."""
+"""The bridge node in this process: command parsing, parameter validation (docs/design.md,
+Safety), bad start-up parameters refused with a reason."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Wheel-ground contact of the disc wheels (sec. 2.2, 2.3.3; DESIGN.md sec. 3 Contact).
+"""Wheel-ground contact of the disc wheels (sec. 2.2, 2.3.3; docs/design.md, Conventions: contact).
 
 The wheel is a disc: the contact is the rim point p_i = r_i - r m_i, where m_i is the
 contact normal n_i projected on the wheel plane and normalised. When the wheel stands

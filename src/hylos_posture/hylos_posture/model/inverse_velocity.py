@@ -16,7 +16,7 @@ command u = (alpha_dot, beta_dot, omega) per leg (12,) and the steering angles g
   y_i = cos g e1 + sin g e2 (e1 = y_p, e2 = a_i x y_p) it gives
   tan g = -(e1 . V)/(e2 . V). Of the two roots (g, g + pi) the one in the steering range
   nearest the current gamma is taken; the wheel rate flips with it through t_i. The
-  printed mu_i of eq. 33 is not used (DESIGN.md sec. 3).
+  printed mu_i of eq. 33 is not used (docs/design.md, Conventions).
 - The rim contact point and t_i depend on gamma, so (u, gamma) is iterated to a fixed
   point: solve u given gamma, then gamma given u, until gamma stops moving.
 

@@ -1,4 +1,4 @@
-"""Kinematics of one Hylos wheel-leg (sec. 3.1, eq. 20-21; DESIGN.md sec. 3 Legs).
+"""Kinematics of one Hylos wheel-leg (sec. 3.1, eq. 20-21; docs/design.md, Conventions: legs).
 
 alpha is the angle of link 1 from +x_p towards +z_p (a right-handed rotation about
 -y_p) and alpha + beta that of link 2, so link 2 rotates about the platform with angular

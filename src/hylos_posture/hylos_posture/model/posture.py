@@ -289,7 +289,7 @@ def leg_angles_for_posture(geometry, posture, ground_normal=None, gamma=None, *,
         reachable = bool(np.all(np.abs(cos_beta) <= 1.0))
         beta = np.sign(geometry.beta_nominal) * np.arccos(np.clip(cos_beta, -1.0, 1.0))
         alpha = np.arctan2(dz, dx) - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
-        # Keep rear legs near +pi (angles are not wrapped, DESIGN.md sec. 3).
+        # Keep rear legs near +pi (angles are not wrapped, docs/design.md, Conventions).
         alpha += 2.0 * np.pi * np.round((geometry.alpha_nominal - alpha) / (2.0 * np.pi))
         if not np.any(gamma):
             break

@@ -5,7 +5,7 @@ and the yaw rate; the posture controller gives pi_dot = (roll, pitch, z_g, e) ra
 The paper sets v_z = -z_dot, assuming z_s_dot = 0 (sec. 4.1). That does not hold on a
 slope, where G must move along the ground: here the horizontal command is lifted onto
 the average contact plane and z_g_dot is the velocity of G along the plane normal
-(DESIGN.md sec. 3 Posture), so that z_g, the distance of G from the plane, changes at
+(docs/design.md, Conventions: posture), so that z_g, the distance of G from the plane, changes at
 exactly z_g_dot.
 """
 

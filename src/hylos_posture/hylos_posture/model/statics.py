@@ -9,7 +9,7 @@ external loads (minus their generalised force; for gravity w = (m g z_0,
 tau = -J^T f_i - w_s, w_s the generalised force of the leg weights on the joints.
 
 Mass: the paper puts all the mass at G; here the whole robot's centre of mass c, from
-the link masses and the leg configuration, carries the weight (DESIGN.md sec. 3 Mass).
+the link masses and the leg configuration, carries the weight (docs/design.md, Conventions: mass).
 
 Indeterminacy: 12 force components, 6 equations. ``minimum_norm`` takes the least-norm
 f = (L^T)^+ w. ``zero_interaction`` (Waldron 1986) asks that no pair of contacts squeeze

@@ -4,8 +4,8 @@ x_dot = (rho_dot, phi_dot): rho_dot is the velocity of G in the yaw-aligned worl
 phi_dot = (roll, pitch, yaw) rates. Theta_dot is per leg (alpha, beta, steer, wheel),
 in the order of ``JOINT_NAMES``. v_s = (s_t, s_l, s_n) per leg in its contact frame.
 
-The exact model (default) differs from the printed eq. 9-13 in two ways (DESIGN.md
-sec. 3): the wheel carried by link 2 turns with it, so its contact point also moves by
+The exact model (default) differs from the printed eq. 9-13 in two ways (docs/design.md,
+Conventions): the wheel carried by link 2 turns with it, so its contact point also moves by
 -(alpha_dot + beta_dot) y_p x (p_i - r_i), and by gamma_dot a_i x (p_i - r_i) when
 steering. ``exact=False`` keeps the paper's model (eq. 8 contact point, eq. 9 leg term,
 no steering column) for comparison.

@@ -13,8 +13,8 @@ force correction.
 
 The cmd_vel of t_k-1 comes from the trajectory controller, which runs on the odometry of
 t_k-1 off the critical path, so it may reach us after the sensors of t_k: taking "the
-newest one there" made the run depend on the machine's load (DESIGN.md section 5). While
-the cmd_vel source is in step (it has answered the stamps we solve), t_k waits for it,
+newest one there" made the run depend on the machine's load (docs/design.md, Pipeline and
+time). While the cmd_vel source is in step (it has answered the stamps we solve), t_k waits for it,
 at most ``cmd_vel_wait`` of wall time (the lock-step clock stands still meanwhile); a
 time-out marks the source out of step (teleop, a dead controller: the newest cmd_vel
 before t_k is used from then on, without waiting) until it answers two steps in a row.
@@ -23,7 +23,7 @@ A zero-stamped cmd_vel is teleop's and counts as received at the newest sensor s
 except on sim time from 0 while the source is in step: there it is the answer to t_0 (its
 start-up repeats must not stand in for the cmd_vel of t_1).
 
-Safety (DESIGN.md section 6): stale cmd_vel stops the horizontal motion; stale
+Safety (docs/design.md): stale cmd_vel stops the horizontal motion; stale
 posture_rate or sensors stop everything (zero rates, steering held).
 """
 
@@ -282,8 +282,8 @@ class InverseVelocitySolver(SuiteNode):
               '(damped least squares)', finite_number(0.0, 1.0), low=0.0, high=1.0)
         p.add('hold_speed', 1e-4, 'in-plane wheel speed (m/s) below which the steering is held',
               finite_number(0.0, 1.0), low=0.0, high=1.0)
-        p.add('exact_model', True, 'rim contact point and leg-end rotation terms (DESIGN.md '
-              'sec. 3); false: the printed paper (eq. 8-9), for comparison only')
+        p.add('exact_model', True, 'rim contact point and leg-end rotation terms (docs/design.md, '
+              'Conventions); false: the printed paper (eq. 8-9), for comparison only')
         p.add('contact_force_gain', 7e-4, 'K_f of eq. 37 (m/s per N); 0 disables the force '
               'correction', finite_number(0.0, 0.01), low=0.0, high=0.01)
         p.add('contact_force_form', 'twist', 'twist: s_n = K_f d d^T (f_n - f_0) on the '
@@ -621,7 +621,7 @@ class InverseVelocitySolver(SuiteNode):
             self._stop('sensors stale')
 
     def on_shutdown(self) -> None:
-        """Clean shutdown publishes a zero command (DESIGN.md section 6)."""
+        """Clean shutdown publishes a zero command (docs/design.md, Safety)."""
         stamp = self.get_clock().now().to_msg()
         if self.cmd_vel_sync.newest_sensor is not None:
             set_stamp(stamp, max(self.cmd_vel_sync.newest_sensor, stamp_ns(stamp)))

@@ -1,5 +1,6 @@
 """State estimator: encoders + inclinometer (+ leg force sensors) -> posture, contact plane,
-kinematic odometry and stability margin (sec. 4.3-4.4, DESIGN.md sections 3-5).
+kinematic odometry and stability margin (sec. 4.3-4.4; docs/design.md: Conventions, Topic
+contract, Pipeline and time).
 
 On each ``joint_states`` stamped t_k, paired with the ``imu`` and the four
 ``contact_forces/*`` of the same stamp, it publishes, all stamped t_k and in this order:

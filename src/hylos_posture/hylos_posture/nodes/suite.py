@@ -1,5 +1,6 @@
-"""The four control nodes in one process and one executor (DESIGN.md section 5): the same
-classes as the separate executables, no code change, one hop of DDS less per message."""
+"""The four control nodes in one process and one executor (docs/design.md, Pipeline and
+time): the same classes as the separate executables, no code change, one hop of DDS less
+per message."""
 
 from hylos_common.node import run_nodes
 
