@@ -13,7 +13,7 @@ from typing import Any
 
 class StampedBuffer:
     """The last few messages of one topic, ordered by stamp (the lock-step joins of
-    DESIGN.md section 5 look inputs up by stamp, never by arrival order)."""
+    docs/design.md, Pipeline and time: look inputs up by stamp, never by arrival order)."""
 
     def __init__(self, size: int = 8):
         self._items = deque(maxlen=size)

@@ -544,7 +544,7 @@ class SimBridge(SuiteNode):
                 self._publish_diagnostics()
             return
         if now - self._published_at > self._timeouts['step_timeout']:
-            # DESIGN.md section 5: legs and wheels halt, steering holds its last target.
+            # docs/design.md, Pipeline and time: legs and wheels halt, the steering holds.
             self._rates = np.zeros(16)
             self._stopped_on_timeout = True
             self._step_timeouts += 1

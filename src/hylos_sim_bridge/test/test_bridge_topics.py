@@ -196,7 +196,8 @@ def test_lockstep_advances_only_on_a_command_with_the_current_stamp(ros, start_b
 
 def test_lockstep_step_timeout_stops_legs_and_wheels_and_holds_the_steering(
         ros, start_bridge):
-    """A dead solver must not drive the rover (DESIGN.md section 5, issue 11 item 5)."""
+    """A dead solver must not drive the rover (docs/design.md, Pipeline and time; issue 11
+    item 5)."""
     context, executor = ros
     bridge = start_bridge(step_timeout=0.2)
     rover = Rover(context, lambda k: [command_message(alpha_rate=0.1, steer=0.4,
