@@ -1,4 +1,4 @@
-"""Plausibility bounds of the measured inputs (DESIGN.md section 6, issue 11).
+"""Plausibility bounds of the measured inputs (docs/design.md, Safety, issue 11).
 
 A finite but absurd value (a joint rate of 1e300, a gyro reading of 1e300 rad/s) passes
 every NaN check and, integrated, poisons the odometry for good. Each input is therefore

@@ -9,8 +9,8 @@ from hylos_common.stamp_join import StampedBuffer
 
 from hylos_posture.model.plausibility import InputBounds
 
-# ns: a stamp further ahead of the node's clock is not believed (DESIGN.md section 5, "Time
-# faults"). Wide enough for the clock to lag the sensors of its own step.
+# ns: a stamp further ahead of the node's clock is not believed (docs/design.md, Pipeline
+# and time, "Time faults"). Wide enough for the clock to lag the sensors of its own step.
 FUTURE_WINDOW = 1_000_000_000
 
 

@@ -546,7 +546,7 @@ class InverseVelocitySolver(SuiteNode):
 
     def _within_limits(self, u: np.ndarray, gamma: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
-        """The last line of defence (DESIGN.md section 6): whatever the inputs and the
+        """The last line of defence (docs/design.md, Safety): whatever the inputs and the
         solve, every command is finite, the rates within hylos.yaml's limits and the
         steering within [steer_min, steer_max]. Each correction is counted in
         diagnostics; the solve's own saturation normally leaves nothing to do here."""
