@@ -1,10 +1,9 @@
-"""Declared, validated parameters: descriptors with ranges, all-or-nothing updates, and the
-robot description every node declares read-only (docs/design.md, "Safety")."""
+"""Declared, validated parameters from a node's spec (hylos_common.parameter_spec):
+descriptors with ranges, all-or-nothing updates, and the robot description every node
+declares read-only (docs/design.md, "Safety")."""
 
-import math
 from collections.abc import Callable
 
-import numpy as np
 from hylos_description.geometry import Geometry, robot_parameters
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -14,17 +13,22 @@ from rcl_interfaces.msg import (
 )
 from rclpy.parameter import Parameter
 
+from hylos_common.parameter_spec import ParameterField, ParameterSpec
 
-def descriptor(description: str, *, low=None, high=None, read_only: bool = False,
-               integer: bool = False, constraints: str = '') -> ParameterDescriptor:
-    desc = ParameterDescriptor(description=description, read_only=read_only,
-                               additional_constraints=constraints)
-    if low is not None and high is not None:
-        if integer:
-            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+
+def descriptor(spec: ParameterField) -> ParameterDescriptor:
+    """The ROS descriptor of a spec field: description, read-only, the ``bounds<>`` of a
+    scalar as its range (rclpy enforces it too) and every validator as text."""
+    desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                               additional_constraints=spec.constraints())
+    bounds = spec.bounds()
+    if bounds is not None:
+        if spec.type == 'int':
+            desc.integer_range = [IntegerRange(from_value=int(bounds[0]),
+                                               to_value=int(bounds[1]), step=1)]
         else:
-            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
-                                                            to_value=float(high), step=0.0)]
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(bounds[0]), to_value=float(bounds[1]), step=0.0)]
     return desc
 
 
@@ -42,8 +46,9 @@ def declare_geometry(node) -> Geometry:
             default = float(default)
         else:
             continue
-        desc = descriptor(f'robot description (hylos_description hylos.yaml: {name}); read-only',
-                          read_only=True)
+        desc = ParameterDescriptor(
+            description=f'robot description (hylos_description hylos.yaml: {name})',
+            read_only=True)
         if node.has_parameter(name):
             values[name] = node.get_parameter(name).value
         else:
@@ -52,24 +57,25 @@ def declare_geometry(node) -> Geometry:
 
 
 class ParameterTable:
-    """Declared node parameters with validators; updates are all-or-nothing.
+    """The parameters of a :class:`ParameterSpec`, declared on a node; updates are
+    all-or-nothing.
 
-    ``add(name, default, description, validate=None, low=, high=)``: ``validate(value)``
-    returns an error string or None. ``apply(values)`` is called with the full, validated
-    mapping (name -> value) after every accepted change, so nodes cache plain Python /
-    numpy values and never read parameters inside a message callback.
+    Every field is validated by its spec (type and validators), then the whole candidate
+    mapping by ``check(values) -> list of problems`` (the node's cross-field rules, which
+    the spec format cannot express), and only then is ``apply(values)`` called with the
+    full mapping (name -> value). Nodes cache plain Python / numpy values there and never
+    read parameters inside a message callback. A refused update changes nothing and its
+    reason names the parameter.
     """
 
-    def __init__(self, node, apply: Callable[[dict], None]):
+    def __init__(self, node, spec: ParameterSpec, apply: Callable[[dict], None],
+                 check: Callable[[dict], list[str]] | None = None, extra=()):
         self._node = node
         self._apply = apply
-        self._validators = {}
-        self.values = {}
-
-    def add(self, name, default, description, validate=None, **range_):
-        desc = descriptor(description, **range_)
-        self._validators[name] = validate
-        self.values[name] = self._node.declare_parameter(name, default, desc).value
+        self._check = check
+        self.fields = {f.name: f for f in (*spec.fields, *extra)}
+        self.values = {name: node.declare_parameter(name, f.default, descriptor(f)).value
+                       for name, f in self.fields.items()}
 
     def start(self) -> None:
         problems = self.check(self.values)
@@ -81,11 +87,11 @@ class ParameterTable:
     def check(self, values: dict) -> list[str]:
         problems = []
         for name, value in values.items():
-            validate = self._validators.get(name)
-            if validate is not None:
-                error = validate(value)
-                if error:
-                    problems.append(f'{name}: {error}')
+            error = self.fields[name].check(value)
+            if error:
+                problems.append(f'{name}: {error}')
+        if not problems and self._check is not None:
+            problems = list(self._check(values))
         return problems
 
     def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -105,42 +111,3 @@ class ParameterTable:
             return SetParametersResult(successful=False, reason=reason)
         self.values = candidate
         return SetParametersResult(successful=True)
-
-
-def finite_vector(length: int, *, positive: bool = False, nonnegative: bool = False):
-    """Validator of a double array of a given length."""
-    def validate(value):
-        try:
-            vector = np.array(value, dtype=float)
-        except (TypeError, ValueError):
-            return 'expected numbers'
-        if vector.shape != (length,):
-            return f'expected {length} values, got {vector.size}'
-        if not np.isfinite(vector).all():
-            return 'values must be finite'
-        if positive and np.any(vector <= 0.0):
-            return 'values must be positive'
-        if nonnegative and np.any(vector < 0.0):
-            return 'values must be non-negative'
-        return None
-    return validate
-
-
-def one_of(*choices):
-    def validate(value):
-        return None if value in choices else f'expected one of {", ".join(choices)}'
-    return validate
-
-
-def finite_number(low=-math.inf, high=math.inf, *, open_low=False):
-    def validate(value):
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            return 'expected a number'
-        if not math.isfinite(number):
-            return 'must be finite'
-        if number < low or (open_low and number <= low) or number > high:
-            return f'must be in {"(" if open_low else "["}{low}, {high}]'
-        return None
-    return validate

@@ -9,7 +9,8 @@ import pytest
 import rclpy
 from hylos_common.messages import QOS, JointIndex
 from hylos_common.node import LeanExecutor, SuiteNode
-from hylos_common.parameters import ParameterTable, finite_vector, one_of
+from hylos_common.parameter_spec import ParameterField, ParameterSpec
+from hylos_common.parameters import ParameterTable
 from hylos_common.stamp_join import StampedBuffer
 from hylos_testing.harness import spin_until
 from rclpy.context import Context
@@ -57,9 +58,11 @@ def context():
 def test_parameter_table_is_all_or_nothing(context):
     node = SuiteNode('table', context=context)
     applied = []
-    table = ParameterTable(node, applied.append)
-    table.add('mode', 'a', 'mode', one_of('a', 'b'))
-    table.add('gains', [1.0, 2.0], 'gains', finite_vector(2, positive=True))
+    spec = ParameterSpec('table', (
+        ParameterField('mode', 'string', 'a', 'mode', validation={'one_of<>': [['a', 'b']]}),
+        ParameterField('gains', 'double_array', [1.0, 2.0], 'gains',
+                       validation={'fixed_size<>': [2], 'element_bounds<>': [1e-6, 10.0]})))
+    table = ParameterTable(node, spec, applied.append)
     table.start()
     assert applied[-1] == {'mode': 'a', 'gains': [1.0, 2.0]}
     result = node.set_parameters_atomically([Parameter('mode', value='b'),

@@ -17,10 +17,13 @@ from sensor_msgs.msg import JointState
 
 GEOMETRY = load_default_geometry()
 UP = np.array([0.0, 0.0, 1.0])
+# The untuned gains and limits these tests were written with (the spec's defaults are the
+# tuned ones of docs/parameters.md).
+PAPER_GAINS = {'gains': [2.0] * 7, 'rate_limits': [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]}
 
 
 def test_nominal_mode_drives_towards_pi_n_with_clipped_rates():
-    core = PostureControllerCore(GEOMETRY)
+    core = PostureControllerCore(GEOMETRY, **PAPER_GAINS)
     pi_n = core.nominal
     np.testing.assert_allclose(pi_n, [0, 0, 0.26, 0.31, 0.31, -0.31, -0.31], atol=1e-9)
     posture = pi_n + np.array([0.01, -0.5, 0.0, 0.0, 0.0, 0.0, 0.01])
@@ -30,7 +33,7 @@ def test_nominal_mode_drives_towards_pi_n_with_clipped_rates():
 
 
 def test_slope_mode_asks_for_pi_s_on_a_tilted_plane():
-    core = PostureControllerCore(GEOMETRY)
+    core = PostureControllerCore(GEOMETRY, **PAPER_GAINS)
     core.mode = 'slope'
     # Nominal legs on a plane tilted 0.15 rad (pitch, nose up) and 0.05 rad (roll).
     estimate = direct_kinematics(GEOMETRY, 0.05, -0.15, GEOMETRY.alpha_nominal,
@@ -48,7 +51,7 @@ def test_slope_mode_asks_for_pi_s_on_a_tilted_plane():
 
 
 def test_off_mode_rates_are_zero_and_commanded_mode_waits_for_a_setpoint():
-    core = PostureControllerCore(GEOMETRY)
+    core = PostureControllerCore(GEOMETRY, **PAPER_GAINS)
     posture = core.nominal + 0.02
     core.mode = 'off'
     assert np.all(core.command(posture, UP)[1] == 0.0)
@@ -60,7 +63,7 @@ def test_off_mode_rates_are_zero_and_commanded_mode_waits_for_a_setpoint():
 
 
 def test_commanded_setpoint_out_of_reach_is_clipped():
-    core = PostureControllerCore(GEOMETRY)
+    core = PostureControllerCore(GEOMETRY, **PAPER_GAINS)
     core.mode = 'commanded'
     target = core.desired(core.nominal, UP, core.nominal + np.array([0, 0, 0.5, 0, 0, 0, 0]))
     assert core.nominal[2] < target[2] < core.nominal[2] + 0.5
@@ -92,7 +95,8 @@ def plane_msg(stamp, normal):
 
 
 def test_node_joins_posture_and_plane_by_stamp_and_validates_parameters(context):
-    node = PostureController(context=context)
+    node = PostureController(context=context, parameter_overrides=[
+        Parameter(name, value=value) for name, value in PAPER_GAINS.items()])
     probe = rclpy.create_node('probe', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)

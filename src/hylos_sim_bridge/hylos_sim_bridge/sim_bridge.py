@@ -28,16 +28,12 @@ from geometry_msgs.msg import WrenchStamped
 from hylos_common.cli import print_usage, wants_help
 from hylos_common.messages import float_array
 from hylos_common.node import SuiteNode, make_executor
-from hylos_description.geometry import JOINT_NAMES, LEGS, Geometry, load_default_geometry
+from hylos_common.parameter_spec import ParameterField, load_spec
+from hylos_common.parameters import ParameterTable, declare_geometry
+from hylos_description.geometry import JOINT_NAMES, LEGS
 from hylos_description.rotations import quaternion_from_rpy
 from hylos_description.urdf import robot_urdf
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
@@ -47,9 +43,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS, TERRAINS, make_terrain
-from hylos_sim_bridge.world import DEFAULT_CFM, Friction, HylosWorld, SensorNoise
+from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
 
-MODES = ('lockstep', 'realtime')
 TIMER_PERIOD = 0.02          # wall seconds between time-out checks
 REPUBLISH_PERIOD = 0.1       # wall seconds between repeats of t_0 at start-up
 EXTRA_DIAGNOSTICS_PERIOD = 0.1   # sim seconds between diagnostics sent on a rejection
@@ -57,13 +52,9 @@ LOG_THROTTLE = 2.0           # wall seconds between two log lines of one kind
 TIP_OVER_ANGLE = math.radians(60.0)
 UNKNOWN_YAW_VARIANCE = 1.0e6
 NANO = 1_000_000_000
-GEOMETRY_KEYS = (
-    'geometry.lx', 'geometry.ly', 'geometry.l1', 'geometry.l2', 'geometry.wheel_radius',
-    'geometry.wheel_width', 'mass.platform', 'mass.link1', 'mass.link2', 'mass.wheel',
-    'nominal.alpha', 'nominal.beta', 'limits.alpha_min', 'limits.alpha_max',
-    'limits.beta_min', 'limits.beta_max', 'limits.steer_min', 'limits.steer_max',
-    'limits.leg_rate', 'limits.wheel_rate', 'limits.steer_rate', 'limits.leg_effort',
-    'limits.wheel_effort', 'limits.steer_effort')
+SPEC = load_spec('hylos_sim_bridge', 'sim_bridge')
+RUN_TIME_PARAMETERS = ('step_timeout', 'startup_timeout', 'command_timeout',
+                       'diagnostics_period')
 _STEER = np.arange(2, 16, 4)
 _RATE_JOINTS = np.sort(np.concatenate((np.arange(0, 16, 4), np.arange(1, 16, 4),
                                        np.arange(3, 16, 4))))
@@ -76,6 +67,7 @@ for _defaults in TERRAIN_DEFAULTS.values():
     for _key, _value in _defaults.items():
         TERRAIN_KEYS.setdefault(_key, type(_value))
 UNSET = {float: math.nan, int: -1, str: ''}
+TYPE_NAMES = {float: 'double', int: 'int', str: 'string'}
 
 
 def _unset(value) -> bool:
@@ -84,8 +76,13 @@ def _unset(value) -> bool:
     return value == UNSET[type(value)]
 
 
-def _float_range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+def _check_rates(values: dict) -> list[str]:
+    """The cross-field rule the spec cannot say: whole physics steps per control step."""
+    physics, control = values['physics_rate'], values['control_rate']
+    ratio = physics / control
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        return [f'physics_rate {physics} must be a whole multiple of control_rate {control}']
+    return []
 
 
 def _stamp_ns(stamp) -> int:
@@ -138,7 +135,6 @@ class SimBridge(SuiteNode):
         self._declare_parameters()
         p = self._read_start_parameters()
         self.mode = p['mode']
-        self.geometry = p['geometry']
         self.world = HylosWorld(self.geometry, p['terrain'], p['physics_rate'], p['friction'],
                                 p['noise'], p['seed'], gui=p['gui'], cfm=p['physics_cfm'],
                                 control_rate=p['control_rate'])
@@ -147,14 +143,10 @@ class SimBridge(SuiteNode):
         self.period_ns = int(round(NANO / p['control_rate']))
         self.start_ns = int(round(p['start_time'] * NANO))
         self.k = 0
-        self.startup_observers = int(self.get_parameter('startup_observers').value)
+        self.startup_observers = self.params.values['startup_observers']
         self.odom_frame, self.base_frame = p['odom_frame'], p['base_frame']
         self.yaw_known = p['imu_yaw_known']
         self.noise = p['noise']
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._timeouts = {name: self.get_parameter(name).value for name in
-                          ('step_timeout', 'startup_timeout', 'command_timeout',
-                           'diagnostics_period')}
 
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -204,106 +196,31 @@ class SimBridge(SuiteNode):
 
     # -- parameters -------------------------------------------------------------------
 
-    def _declare(self, name, value, description, read_only=True, ranges=None,
-                 integer_range=None, choices=None):
-        descriptor = ParameterDescriptor(description=description, read_only=read_only)
-        if ranges is not None:
-            descriptor.floating_point_range = _float_range(*ranges)
-        if integer_range is not None:
-            descriptor.integer_range = [IntegerRange(from_value=integer_range[0],
-                                                     to_value=integer_range[1], step=1)]
-        if choices:
-            descriptor.additional_constraints = f'one of: {", ".join(choices)}'
-        self.declare_parameter(name, value, descriptor)
-
     def _declare_parameters(self) -> None:
-        d = self._declare
-        d('mode', 'lockstep', 'lockstep (wait for each command) or realtime',
-          choices=MODES)
-        d('physics_rate', 400.0, 'physics steps per simulated second, Hz', ranges=(100, 5000))
-        d('control_rate', 100.0, 'sensor and command rate, Hz; divides physics_rate',
-          ranges=(1, 1000))
-        d('physics_cfm', DEFAULT_CFM, 'constraint force mixing of the world: ground '
-          'compliance (1e-4: about 0.23 mm of wheel sinkage at rest; 0: rigid)',
-          ranges=(0, 0.01))
-        d('start_time', 0.0, 'simulated time of the first step t_0, s', ranges=(0, 1e6))
-        d('step_timeout', 1.0, 'lockstep: wall seconds to wait for the command of a step',
-          read_only=False, ranges=(0.01, 60))
-        d('startup_timeout', 60.0, 'lockstep: wall seconds to hold t_0 for a first command',
-          read_only=False, ranges=(0.1, 3600))
-        d('startup_observers', 0, 'lockstep: also hold t_0 until ground_truth/odom has this '
-          'many matched subscriptions (a recorder), so no run starts before it is heard',
-          integer_range=(0, 16))
-        d('command_timeout', 0.5, 'realtime: simulated seconds after which a command is '
-          'stale and the legs and wheels stop', read_only=False, ranges=(0.01, 60))
-        d('diagnostics_period', 1.0, 'simulated seconds between diagnostics',
-          read_only=False, ranges=(0.01, 60))
-        d('terrain.type', 'flat', 'terrain kind', choices=tuple(TERRAINS))
-        for key, kind in TERRAIN_KEYS.items():
-            users = ', '.join(name for name, defaults in TERRAIN_DEFAULTS.items()
-                              if key in defaults)
-            d(f'terrain.{key}', UNSET[kind], f'terrain parameter of {users} (docs/sim.md); '
-              f'{UNSET[kind]!r} = the terrain default')
-        d('friction.lateral', 1.0, 'wheel-ground Coulomb friction coefficient', ranges=(0, 5))
-        d('friction.rolling', 0.0, 'rolling friction coefficient (Bullet), m', ranges=(0, 1))
-        d('friction.spinning', 0.0, 'spinning friction coefficient (Bullet), m',
-          ranges=(0, 1))
-        d('start.x', 0.0, 'spawn x in odom, m', ranges=(-1e3, 1e3))
-        d('start.y', 0.0, 'spawn y in odom, m', ranges=(-1e3, 1e3))
-        d('start.yaw', 0.0, 'spawn yaw in odom, rad', ranges=(-10, 10))
-        d('seed', 0, 'seed of the sensor noise', integer_range=(0, 2 ** 31 - 1))
-        d('noise.attitude', 0.0, 'inclinometer roll and pitch noise (std), rad',
-          ranges=(0, 1))
-        d('noise.gyro', 0.0, 'gyro noise (std), rad/s', ranges=(0, 10))
-        d('noise.accel', 0.0, 'accelerometer noise (std), m/s^2', ranges=(0, 100))
-        d('noise.encoder_resolution', 0.0, 'encoder quantisation step (0: off), rad',
-          ranges=(0, 1))
-        d('noise.joint_velocity', 0.0, 'joint velocity noise (std), rad/s', ranges=(0, 10))
-        d('noise.contact_force', 0.0, 'contact force noise (std) per component, N',
-          ranges=(0, 100))
-        d('imu_yaw_known', False, 'publish the true yaw in imu (else yaw 0, huge variance)')
-        d('gui', False, 'open the PyBullet GUI')
-        d('odom_frame', 'odom', 'world frame id')
-        d('base_frame', 'base_link', 'platform frame id')
-        defaults = load_default_geometry()
-        flat = {
-            'geometry.lx': defaults.lx, 'geometry.ly': defaults.ly,
-            'geometry.l1': defaults.l1, 'geometry.l2': defaults.l2,
-            'geometry.wheel_radius': defaults.wheel_radius,
-            'geometry.wheel_width': defaults.wheel_width,
-            'mass.platform': defaults.mass_platform, 'mass.link1': defaults.mass_link1,
-            'mass.link2': defaults.mass_link2, 'mass.wheel': defaults.mass_wheel,
-            'nominal.alpha': defaults.alpha_nominal.tolist(),
-            'nominal.beta': defaults.beta_nominal.tolist(),
-            'limits.alpha_min': defaults.alpha_min.tolist(),
-            'limits.alpha_max': defaults.alpha_max.tolist(),
-            'limits.beta_min': defaults.beta_min.tolist(),
-            'limits.beta_max': defaults.beta_max.tolist(),
-            'limits.steer_min': defaults.steer_min, 'limits.steer_max': defaults.steer_max,
-            'limits.leg_rate': defaults.leg_rate, 'limits.wheel_rate': defaults.wheel_rate,
-            'limits.steer_rate': defaults.steer_rate,
-            'limits.leg_effort': defaults.leg_effort,
-            'limits.wheel_effort': defaults.wheel_effort,
-            'limits.steer_effort': defaults.steer_effort,
-        }
-        for key in GEOMETRY_KEYS:
-            d(key, flat[key], 'robot geometry, shared by every node (hylos.yaml /**)')
+        """The spec's parameters; from the terrain module, terrain.type and one
+        terrain.<key> per terrain parameter (unset: the terrain's own default); the robot
+        of hylos.yaml's ``/**``, read-only."""
+        terrain = [ParameterField(
+            'terrain.type', 'string', 'flat', 'terrain kind (docs/sim.md, terrains)',
+            read_only=True, validation={'one_of<>': [list(TERRAINS)]})]
+        terrain += [ParameterField(
+            f'terrain.{key}', TYPE_NAMES[kind], UNSET[kind],
+            f'parameter of the {", ".join(n for n, d in TERRAIN_DEFAULTS.items() if key in d)} '
+            f'terrain (docs/sim.md); {UNSET[kind]!r} = the terrain default', read_only=True)
+            for key, kind in TERRAIN_KEYS.items()]
+        self.params = ParameterTable(self, SPEC, self._apply_parameters, _check_rates,
+                                     extra=terrain)
+        self.geometry = declare_geometry(self)
+        self.params.start()
+
+    def _apply_parameters(self, values: dict) -> None:
+        self._timeouts = {name: values[name] for name in RUN_TIME_PARAMETERS}
 
     def _read_start_parameters(self) -> dict:
         """Validated start-up parameters; raises ValueError naming the bad one."""
-        value = {name: self.get_parameter(name).value for name in self._parameters}
-        if value['mode'] not in MODES:
-            raise ValueError(f'mode must be one of {MODES}, got {value["mode"]!r}')
+        value = self.params.values
         physics, control = value['physics_rate'], value['control_rate']
-        ratio = physics / control
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f'physics_rate {physics} must be a whole multiple of '
-                             f'control_rate {control}')
-        if physics < 240.0:
-            raise ValueError(f'physics_rate must be at least 240 Hz, got {physics}')
         name = value['terrain.type']
-        if name not in TERRAINS:
-            raise ValueError(f'terrain.type must be one of {tuple(TERRAINS)}, got {name!r}')
         # make_terrain rejects a parameter set that this terrain does not take.
         terrain = make_terrain(name, {key: value[f'terrain.{key}'] for key in TERRAIN_KEYS
                                       if not _unset(value[f'terrain.{key}'])})
@@ -311,7 +228,6 @@ class SimBridge(SuiteNode):
             mode=value['mode'], physics_rate=physics, control_rate=control,
             physics_cfm=value['physics_cfm'],
             start_time=value['start_time'], terrain=terrain,
-            geometry=Geometry.from_parameters({key: value[key] for key in GEOMETRY_KEYS}),
             friction=Friction(value['friction.lateral'], value['friction.rolling'],
                               value['friction.spinning']),
             noise=SensorNoise(value['noise.attitude'], value['noise.gyro'],
@@ -321,21 +237,6 @@ class SimBridge(SuiteNode):
             start_y=value['start.y'], start_yaw=value['start.yaw'],
             imu_yaw_known=value['imu_yaw_known'], odom_frame=value['odom_frame'],
             base_frame=value['base_frame'])
-
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        updates = {}
-        for param in parameters:
-            if param.name not in self._timeouts:
-                return SetParametersResult(successful=False,
-                                           reason=f'{param.name} is fixed at start-up')
-            value = param.value
-            if not isinstance(value, float) or not math.isfinite(value) or value <= 0.0:
-                return SetParametersResult(
-                    successful=False, reason=f'{param.name} must be a positive number of '
-                    f'seconds, got {value!r}')
-            updates[param.name] = value
-        self._timeouts.update(updates)
-        return SetParametersResult(successful=True)
 
     # -- messages ---------------------------------------------------------------------
 

@@ -42,7 +42,8 @@ from hylos_common.messages import (
     stamp_ns,
 )
 from hylos_common.node import SuiteNode, run_nodes
-from hylos_common.parameters import ParameterTable, declare_geometry, finite_number, one_of
+from hylos_common.parameter_spec import load_spec
+from hylos_common.parameters import ParameterTable, declare_geometry
 from hylos_common.stamp_join import StampedBuffer, StampJoin
 from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from rclpy.clock import Clock, ClockType
@@ -65,7 +66,6 @@ NAN = float('nan')
 # rad (and unit-normal components): f_0 and the twist mode d change by well under 1 %
 # within this.
 F0_REUSE_TOLERANCE = 2e-3
-FORCE_FORMS = ('twist', 'per_wheel')
 MAX_FORCE_FILTER_GAP = 100_000_000  # ns; a longer stamp gap restarts the force filter
 SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
 # Solves in a row that found the cmd_vel of their previous step before a source that timed
@@ -262,41 +262,9 @@ class InverseVelocitySolver(SuiteNode):
         self.core = InverseVelocitySolverCore(self.geometry)
         self.cmd_vel_sync = CmdVelSync()
         self._cmd_vel = self.cmd_vel_sync.buffer
-        self.params = ParameterTable(self, self._apply_parameters)
-        p = self.params
-        p.add('cmd_vel_timeout', 0.5, 'stamp age (s) beyond which cmd_vel counts as zero '
-              '(horizontal motion stops, posture control goes on)',
-              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
-        p.add('posture_rate_timeout', 0.1, 'stamp age (s) of posture_rate, behind the newest '
-              'joint_states, beyond which the rover stops',
-              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
-        p.add('cmd_vel_wait', 0.5, 'longest wait (s, wall clock) for the cmd_vel of the '
-              'previous step while its source is in step; 0: never wait (newest cmd_vel)',
-              finite_number(0.0, 5.0), low=0.0, high=5.0)
-        p.add('sensor_timeout', 0.1, 'age (s, node clock) of the newest joint_states beyond '
-              'which the rover stops', finite_number(0.0, 10.0, open_low=True),
-              low=0.0, high=10.0)
-        p.add('watchdog_period', 0.01, 'period (s, node clock) of the sensor time-out check',
-              finite_number(0.001, 1.0), low=0.001, high=1.0)
-        p.add('damping', 0.01, 'largest damping (m) of a leg block of J~ near a singularity '
-              '(damped least squares)', finite_number(0.0, 1.0), low=0.0, high=1.0)
-        p.add('hold_speed', 1e-4, 'in-plane wheel speed (m/s) below which the steering is held',
-              finite_number(0.0, 1.0), low=0.0, high=1.0)
-        p.add('exact_model', True, 'rim contact point and leg-end rotation terms (docs/design.md, '
-              'Conventions); false: the printed paper (eq. 8-9), for comparison only')
-        p.add('contact_force_gain', 7e-4, 'K_f of eq. 37 (m/s per N); 0 disables the force '
-              'correction', finite_number(0.0, 0.01), low=0.0, high=0.01)
-        p.add('contact_force_form', 'twist', 'twist: s_n = K_f d d^T (f_n - f_0) on the '
-              "statically indeterminate load pattern d only; per_wheel: the paper's "
-              's_n = K_f (f_n - f_0), for comparison', one_of(*FORCE_FORMS))
-        p.add('contact_force_time_constant', 0.057, 'low-pass time constant (s, stamp '
-              'time) of f_n - f_0 before K_f; 0: unfiltered', finite_number(0.0, 1.0),
-              low=0.0, high=1.0)
-        p.add('max_normal_speed', 0.02, 'clip (m/s) of the contact-force correction s_n',
-              finite_number(0.0, 0.2), low=0.0, high=0.2)
-        p.add('controller_commands', True, 'also publish ros2_control style '
-              'leg_velocity_controller/commands and steering_position_controller/commands')
-        p.start()
+        self.params = ParameterTable(
+            self, load_spec('hylos_posture', 'inverse_velocity_solver'), self._apply_parameters)
+        self.params.start()
 
         self._bounds = InputBounds.from_geometry(self.geometry)
         g = self.geometry

@@ -18,13 +18,8 @@ from hylos_common.messages import (
     stamp_ns,
 )
 from hylos_common.node import SuiteNode, run_nodes
-from hylos_common.parameters import (
-    ParameterTable,
-    declare_geometry,
-    finite_number,
-    finite_vector,
-    one_of,
-)
+from hylos_common.parameter_spec import load_spec
+from hylos_common.parameters import ParameterTable, declare_geometry
 from hylos_common.stamp_join import StampedBuffer, StampJoin
 from hylos_description.geometry import POSTURE_NAMES, SIGN_X, Geometry
 from hylos_description.rotations import rotation_matrix
@@ -40,9 +35,7 @@ from hylos_posture.model.posture import (
 )
 from hylos_posture.nodes.common import StampWindow, store_contact_plane
 
-MODES = ('nominal', 'slope', 'commanded', 'off')
-DEFAULT_GAINS = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]           # 1/s
-DEFAULT_RATE_LIMITS = [0.3, 0.3, 0.05, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
+SPEC = load_spec('hylos_posture', 'posture_controller')
 # The leg workspace hardly changes for a ground tilt below this (rad, normal components).
 GROUND_TOLERANCE = 1e-3
 
@@ -55,15 +48,16 @@ class PostureControllerCore:
     between updates pi_d is the exact pi_s of slope angles at most that far off.
     """
 
-    def __init__(self, geometry: Geometry):
+    def __init__(self, geometry: Geometry, gains=SPEC['gains'].default,
+                 rate_limits=SPEC['rate_limits'].default):
         self.geometry = geometry
-        self.mode = 'nominal'
-        self.gains = np.array(DEFAULT_GAINS)
-        self.rate_limits = np.array(DEFAULT_RATE_LIMITS)
+        self.mode = SPEC['mode'].default
+        self.gains = np.array(gains, dtype=float)
+        self.rate_limits = np.array(rate_limits, dtype=float)
         nominal = np.asarray(nominal_posture(geometry), dtype=float)
         self.z_g = float(nominal[2])
         self.half_wheelbase = float(np.mean(np.abs(nominal[3:])))
-        self.slope_threshold = 0.005
+        self.slope_threshold = SPEC['slope_threshold'].default
         self._slope_cache = None
         self._reachable_cache = None
 
@@ -132,22 +126,11 @@ class PostureController(SuiteNode):
         self.geometry = declare_geometry(self)
         self.diagnostics = Diagnostics(self)
         self.core = PostureControllerCore(self.geometry)
-        self.params = ParameterTable(self, self._apply_parameters)
-        p = self.params
-        p.add('mode', 'nominal', 'desired posture: nominal (pi_n), slope (pi_s from the '
-              'contact plane), commanded (posture_setpoint), off (legs held)', one_of(*MODES))
-        p.add('gains', list(DEFAULT_GAINS), 'K_pi (1/s) per coordinate roll, pitch, z_g, '
-              'e_fl, e_fr, e_rl, e_rr (eq. 36)', _gains)
-        p.add('rate_limits', list(DEFAULT_RATE_LIMITS), 'max |pi_dot| per coordinate (rad/s '
-              'for roll, pitch; m/s for z_g, e_i)', finite_vector(7, positive=True))
-        p.add('z_g', self.core.z_g, 'desired ground clearance (m) of the nominal and slope '
-              'postures', finite_number(0.0, 1.0, open_low=True), low=0.0, high=1.0)
-        p.add('half_wheelbase', self.core.half_wheelbase, 'desired half wheelbase e_n / 2 (m) '
-              'of the nominal and slope postures', finite_number(0.0, 1.0, open_low=True),
-              low=0.0, high=1.0)
-        p.add('slope_threshold', 0.005, 'change of the slope angles (rad) that triggers a new '
-              'pi_s', finite_number(0.0, 0.1), low=0.0, high=0.1)
-        p.start()
+        # z_g, half_wheelbase = 0 (their spec default): those of the nominal legs, whatever
+        # geometry hylos.yaml gives.
+        self._nominal_shape = (self.core.z_g, self.core.half_wheelbase)
+        self.params = ParameterTable(self, SPEC, self._apply_parameters)
+        self.params.start()
 
         self._posture_index = JointIndex(POSTURE_NAMES)
         self._setpoint_index = JointIndex(POSTURE_NAMES)
@@ -168,8 +151,8 @@ class PostureController(SuiteNode):
         core.mode = values['mode']
         core.gains = np.array(values['gains'], dtype=float)
         core.rate_limits = np.array(values['rate_limits'], dtype=float)
-        core.z_g = float(values['z_g'])
-        core.half_wheelbase = float(values['half_wheelbase'])
+        core.z_g = float(values['z_g']) or self._nominal_shape[0]
+        core.half_wheelbase = float(values['half_wheelbase']) or self._nominal_shape[1]
         core.slope_threshold = float(values['slope_threshold'])
         self.diagnostics.values['mode'] = core.mode
 
@@ -231,13 +214,6 @@ class PostureController(SuiteNode):
         waiting = self.core.mode == 'commanded' and self._setpoint is None
         self.diagnostics.condition('setpoint', WARN if waiting else None,
                                    'commanded mode: no posture_setpoint yet, holding')
-
-
-def _gains(value):
-    error = finite_vector(7, nonnegative=True)(value)
-    if error is None and max(value) > 50.0:
-        return 'gains above 50 1/s are unstable at a 100 Hz control rate'
-    return error
 
 
 def main(args=None):

@@ -21,7 +21,8 @@ from hylos_common.messages import (
     stamp_ns,
 )
 from hylos_common.node import SuiteNode, run_nodes
-from hylos_common.parameters import ParameterTable, declare_geometry, finite_number
+from hylos_common.parameter_spec import load_spec
+from hylos_common.parameters import ParameterTable, declare_geometry
 from hylos_common.stamp_join import StampedBuffer, StampJoin
 from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_description.rotations import (
@@ -187,24 +188,9 @@ class StateEstimator(SuiteNode):
         self.diagnostics = Diagnostics(self)
         self.core = StateEstimatorCore(self.geometry)
         self._odom = Odometry()
-        self.params = ParameterTable(self, self._apply_parameters)
-        p = self.params
-        p.add('use_contact_forces', True,
-              'wait for the four contact_forces/* of each stamp; false: no force sensors, '
-              'every wheel assumed in contact')
-        p.add('sync_tolerance', 0.0, 'max stamp difference (s) between joint_states and the '
-              'imu / contact forces it is paired with', finite_number(0.0, 0.1),
-              low=0.0, high=0.1)
-        p.add('posture_rate_time_constant', 0.03, 'low-pass time constant (s) of the pi_dot '
-              'estimate', finite_number(0.0, 10.0), low=0.0, high=10.0)
-        p.add('contact_force_threshold', 3.0, 'normal force (N) below which a wheel is '
-              'flagged out of contact', finite_number(0.0, 1000.0), low=0.0, high=1000.0)
-        p.add('max_step', 0.5, 'a stamp gap (s) above which pi_dot restarts and odometry '
-              'does not integrate across', finite_number(0.0, 10.0, open_low=True),
-              low=0.0, high=10.0)
-        p.add('odom_frame', 'odom', 'frame of the odometry pose')
-        p.add('base_frame', 'base_link', 'child frame of the odometry')
-        p.start()
+        self.params = ParameterTable(self, load_spec('hylos_posture', 'state_estimator'),
+                                     self._apply_parameters)
+        self.params.start()
 
         self._joints = JointIndex(JOINT_NAMES)
         self._bounds = InputBounds.from_geometry(self.geometry)

@@ -29,7 +29,8 @@ from geometry_msgs.msg import TwistStamped
 from hylos_common.diagnostics import Diagnostics
 from hylos_common.messages import QOS, JointStateWriter, stamp_ns
 from hylos_common.node import SuiteNode, run_nodes
-from hylos_common.parameters import ParameterTable, finite_number, finite_vector, one_of
+from hylos_common.parameter_spec import load_spec
+from hylos_common.parameters import ParameterTable
 from hylos_common.stamp_join import answered_before
 from hylos_description.rotations import rpy_from_quaternion
 from nav_msgs.msg import Odometry, Path
@@ -37,7 +38,6 @@ from sensor_msgs.msg import JointState
 
 from hylos_posture.nodes.common import StampWindow
 
-MODES = ('open_loop', 'closed_loop')
 # Named values of ``tracking_error`` (sensor_msgs/JointState, position field).
 ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
 
@@ -229,24 +229,9 @@ class TrajectoryController(SuiteNode):
         super().__init__('trajectory_controller', **kwargs)
         self.diagnostics = Diagnostics(self)
         self.core = TrajectoryControllerCore()
-        self.params = ParameterTable(self, self._apply_parameters)
-        p = self.params
-        p.add('mode', 'closed_loop', 'open_loop (differentiate the reference, the paper) or '
-              'closed_loop (feed-forward + feedback on odom)', one_of(*MODES))
-        p.add('gains', [1.0, 2.0, 2.0], 'closed-loop gains (1/s) on the along-track, '
-              'cross-track and heading errors', _gains)
-        p.add('max_linear_speed', 0.5, 'limit of |(vx, vy)| (m/s)',
-              finite_number(0.0, 5.0, open_low=True), low=0.0, high=5.0)
-        p.add('max_yaw_rate', 1.0, 'limit of |yaw rate| (rad/s)',
-              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
-        p.add('constant_velocity', [0.0, 0.0, 0.0], 'cmd_vel (vx, vy m/s, yaw rate rad/s) '
-              'published while no path is loaded', finite_vector(3))
-        p.add('path_speed', 0.1, 'speed (m/s) that times a path whose pose stamps are all '
-              'zero', finite_number(0.0, 5.0, open_low=True), low=0.0, high=5.0)
-        p.add('path_yaw_rate', 0.3, 'yaw rate (rad/s) that times the turns of such a path',
-              finite_number(0.0, 10.0, open_low=True), low=0.0, high=10.0)
-        p.add('odom_frame', 'odom', 'frame the reference path must be given in')
-        p.start()
+        self.params = ParameterTable(self, load_spec('hylos_posture', 'trajectory_controller'),
+                                     self._apply_parameters)
+        self.params.start()
 
         self._window = StampWindow(self, self.diagnostics)
         self._last_stamp = None
@@ -360,10 +345,6 @@ class TrajectoryController(SuiteNode):
         self.error_pub.publish(self._errors.stamped(msg.header.stamp))
         self.diagnostics.values['state'] = result.state
         self.diagnostics.values['cross_track'] = f'{result.errors[1]:.4f}'
-
-
-def _gains(value):
-    return finite_vector(3, nonnegative=True)(value)
 
 
 def main(args=None):

@@ -1,0 +1,102 @@
+# Parameters of the inverse_velocity_solver node (generate_parameter_library format, read
+# by hylos_common.parameter_spec): declaration, validation and docs/parameters.md come from
+# here.
+inverse_velocity_solver:
+  cmd_vel_timeout:
+    type: double
+    default_value: 0.5
+    description: >-
+      stamp age (s) beyond which cmd_vel counts as zero (horizontal motion stops, posture
+      control goes on)
+    validation:
+      bounds<>: [0.0, 10.0]
+      gt<>: [0.0]
+  posture_rate_timeout:
+    type: double
+    default_value: 0.1
+    description: >-
+      stamp age (s) of posture_rate, behind the newest joint_states, beyond which the
+      rover stops
+    validation:
+      bounds<>: [0.0, 10.0]
+      gt<>: [0.0]
+  cmd_vel_wait:
+    type: double
+    default_value: 0.5
+    description: >-
+      longest wait (s, wall clock) for the cmd_vel of the previous step while its source
+      is in step; 0: never wait (newest cmd_vel)
+    validation:
+      bounds<>: [0.0, 5.0]
+  sensor_timeout:
+    type: double
+    default_value: 0.1
+    description: age (s, node clock) of the newest joint_states beyond which the rover stops
+    validation:
+      bounds<>: [0.0, 10.0]
+      gt<>: [0.0]
+  watchdog_period:
+    type: double
+    default_value: 0.01
+    description: period (s, node clock) of the sensor time-out check
+    validation:
+      bounds<>: [0.001, 1.0]
+  damping:
+    type: double
+    default_value: 0.01
+    description: >-
+      largest damping (m) of a leg block of J~ near a singularity (damped least squares)
+    validation:
+      bounds<>: [0.0, 1.0]
+  hold_speed:
+    type: double
+    default_value: 1.0e-4
+    description: in-plane wheel speed (m/s) below which the steering is held
+    validation:
+      bounds<>: [0.0, 1.0]
+  exact_model:
+    type: bool
+    default_value: true
+    description: >-
+      rim contact point and leg-end rotation terms (docs/design.md, "Contact"); false:
+      the printed paper (eq. 8-9), for comparison only
+  contact_force_gain:
+    # Measured in the sim (docs/nodes.md) the twist mode answers a leg velocity at once,
+    # c = 7000-8600 N per m/s (contact damping), then k = 120-160 N/mm. Unfiltered the loop
+    # needs K_f c < 1 (measured limit 1e-4..2e-4), too slow for the ramps of `asymmetric`;
+    # low-passed with alpha = 0.15 per step, K_f c < 2/alpha - 1 (measured limit
+    # 1.4e-3..2e-3). 7e-4 keeps a factor 2 and follows a 5 mm/s terrain twist with 7 N of
+    # load error.
+    type: double
+    default_value: 7.0e-4
+    description: K_f of eq. 37 (m/s per N); 0 disables the force correction
+    validation:
+      bounds<>: [0.0, 0.01]
+  contact_force_form:
+    type: string
+    default_value: twist
+    description: >-
+      twist: s_n = K_f d d^T (f_n - f_0) on the statically indeterminate load pattern d
+      only; per_wheel: the paper's s_n = K_f (f_n - f_0), for comparison
+    validation:
+      one_of<>: [[twist, per_wheel]]
+  contact_force_time_constant:
+    type: double
+    default_value: 0.057
+    description: >-
+      low-pass time constant (s, stamp time) of f_n - f_0 before K_f (alpha = 0.15 at
+      100 Hz); 0: unfiltered
+    validation:
+      bounds<>: [0.0, 1.0]
+  max_normal_speed:
+    type: double
+    default_value: 0.02
+    description: clip (m/s) of the contact-force correction s_n
+    validation:
+      bounds<>: [0.0, 0.2]
+  controller_commands:
+    type: bool
+    default_value: true
+    description: >-
+      also publish ros2_control style leg_velocity_controller/commands and
+      steering_position_controller/commands
