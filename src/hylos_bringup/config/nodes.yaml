@@ -3,7 +3,9 @@
 # masses, limits) is hylos_description's hylos.yaml.
 # --- control nodes (hylos_posture.nodes, docs/nodes.md) ---------------------------------
 # Time-outs are in stamp time (sim time with use_sim_time). Every value below is the
-# node's default, listed so that a scenario can override it in one place.
+# node's default, from its spec (src/hylos_posture/config/<node>.yaml,
+# src/hylos_sim_bridge/config/sim_bridge.yaml; tables in docs/parameters.md), listed so
+# that a deployment can change it in one place; test/test_parameters.py checks that it is.
 state_estimator:
   ros__parameters:
     use_contact_forces: true          # pair each joint_states with the 4 contact forces
@@ -16,14 +18,11 @@ state_estimator:
 posture_controller:
   ros__parameters:
     mode: nominal                     # nominal | slope | commanded | off
-    # K_pi (1/s): roll pitch z_g e_fl..e_rr. Roll and pitch at 10/s (bringup, measured
-    # on `asymmetric`: 2/s left 1.6 deg of lag error on the ramps, 10/s 0.4 deg; at
-    # 0.25 m/s 5.7 deg and 1.1 deg); K dt = 0.1 at 100 Hz keeps the loop well damped.
-    gains: [10.0, 10.0, 3.0, 2.0, 2.0, 2.0, 2.0]
+    gains: [10.0, 10.0, 3.0, 2.0, 2.0, 2.0, 2.0]  # K_pi (1/s): roll pitch z_g e_fl..e_rr
     rate_limits: [0.6, 0.6, 0.1, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
     slope_threshold: 0.005            # rad of slope-angle change before pi_s is recomputed
-    # z_g (m) and half_wheelbase (m, e_n / 2) of the nominal and slope postures default to
-    # the nominal leg configuration above (0.26, 0.31); set them here to change them.
+    # z_g (m) and half_wheelbase (m, e_n / 2) of the nominal and slope postures: 0 (the
+    # default) takes those of the nominal legs of hylos.yaml (0.26, 0.31).
 trajectory_controller:
   ros__parameters:
     mode: closed_loop                 # open_loop (the paper's) | closed_loop
@@ -44,13 +43,7 @@ inverse_velocity_solver:
     damping: 0.01                     # m, max damping of a singular leg block of J~
     hold_speed: 0.0001                # m/s, below it the steering is held
     exact_model: true                 # false: the printed paper (eq. 8-9), to compare
-    # K_f of eq. 37 (m/s per N); 0 disables s_n. Measured in the sim (docs/nodes.md) the
-    # twist mode answers a leg velocity at once, c = 7000-8600 N per m/s (contact
-    # damping), then k = 120-160 N/mm. Unfiltered the loop needs K_f c < 1 (measured
-    # limit 1e-4..2e-4), too slow for the ramps of `asymmetric`; low-passed with alpha =
-    # 0.15 per step, K_f c < 2/alpha - 1 (measured limit 1.4e-3..2e-3). 7e-4 keeps a
-    # factor 2 and follows a 5 mm/s terrain twist with 7 N of load error.
-    contact_force_gain: 0.0007
+    contact_force_gain: 0.0007        # K_f of eq. 37 (m/s per N), tuned: see its spec
     contact_force_form: twist         # twist (d d^T, default) | per_wheel (the paper's)
     contact_force_time_constant: 0.057  # s, low-pass of f_n - f_0 (alpha = 0.15 at 100 Hz)
     max_normal_speed: 0.02            # m/s, clip of s_n
