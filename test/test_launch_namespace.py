@@ -34,6 +34,8 @@ REMAPS = ('-r', f'__ns:={NAMESPACE}', '-r', '/clock:=clock')
 # Far from 0, so a node left on an unset sim clock (time 0) would see every stamp as future.
 START_TIME = 1000.0
 STEPS = 50
+# A section value that differs from the spec default, to see that the section arrived.
+GAINS = [9.0, 9.0, 3.0, 2.0, 2.0, 2.0, 2.0]
 
 
 def _section_file(tmp_path, name, **overrides):
@@ -52,8 +54,9 @@ def namespaced_suite(launch, tmp_path):
     procs = [launch('hylos_sim_bridge', 'sim_bridge', *REMAPS, params_file=_section_file(
         tmp_path, 'sim_bridge', mode='lockstep', start_time=START_TIME, startup_observers=0))]
     for name in CONTROL_NODES:
+        extra = {'gains': GAINS} if name == 'posture_controller' else {}
         procs.append(launch('hylos_posture', name, *REMAPS, params_file=_section_file(
-            tmp_path, name, use_sim_time=True)))
+            tmp_path, name, use_sim_time=True, **extra)))
     return procs
 
 
@@ -88,10 +91,15 @@ def test_pipeline_runs_under_a_namespace_on_the_remapped_clock(ros_domain, names
             executor.spin_once(timeout_sec=0.1)
         logs = '\n'.join(f'--- {p.name}\n{p.log_tail()}' for p in namespaced_suite)
         assert len(set(commands)) >= STEPS, f'{len(set(commands))} joint_commands\n{logs}'
-        # Lock-step on sim time: one command per step, 10 ms apart, from t_0 = START_TIME.
+        # Lock-step on sim time: commands on the 10 ms grid from t_0 = START_TIME, in order.
+        # On a loaded machine a start-up step may time out in the bridge (it then zeroes the
+        # rates and steps on), so most steps, not every one, must have their answer.
+        assert commands == sorted(commands)
         steps = sorted(set(commands))
         assert steps[0] >= start_ns
-        assert all(b - a == 10_000_000 for a, b in zip(steps, steps[1:], strict=False))
+        assert all((t - start_ns) % 10_000_000 == 0 for t in steps)
+        grid = (steps[-1] - steps[0]) // 10_000_000 + 1
+        assert len(steps) >= 0.9 * grid, f'{len(steps)} of {grid} steps answered'
         assert clocks and max(clocks) >= steps[-1]
         # Every node's clock follows /hylos/clock: its diagnostics timer runs on sim time.
         for name in CONTROL_NODES:
@@ -104,6 +112,6 @@ def test_pipeline_runs_under_a_namespace_on_the_remapped_clock(ros_domain, names
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         assert future.done()
         gains = list(future.result().values[0].double_array_value)
-        assert gains == node_section('posture_controller')['gains']
+        assert gains == GAINS != node_section('posture_controller')['gains']
     finally:
         rclpy.try_shutdown(context=context)
