@@ -13,6 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*')),
+        ('share/' + package_name + '/config/campaigns', glob('config/campaigns/*')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
@@ -24,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'run_scenario = hylos_bringup.run_scenario:main',
+            'campaign = hylos_bringup.campaign:main',
             'compare = hylos_bringup.compare:main',
             'publish_path = hylos_bringup.publish_path:main',
         ],

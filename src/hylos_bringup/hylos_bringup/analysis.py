@@ -102,7 +102,7 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
     ``end_time`` (s, stamp time; all when None), and the per-topic message counts and
     non-finite values found in every message of the bag."""
     prefix = namespace.rstrip('/') + '/' if namespace else '/'
-    series = defaultdict(_Series)
+    series = new_series()
     counts, nan_topics = defaultdict(int), defaultdict(int)
     clock_sent, clock_sim, slips = [], [], []
     for topic, _, _, msg, sent_ns in read_bag(bag_path):
@@ -159,6 +159,19 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
         series['slip'].add(float(sim[k]) if k >= 0 else 0.0, values)
     if not series['gt'].t:
         raise ValueError(f'{bag_path}: no ground_truth/odom messages')
+    checks = {'message_counts': dict(sorted(counts.items())),
+              'non_finite_messages': dict(sorted(nan_topics.items()))}
+    return series_columns(series, end_time), checks
+
+
+def new_series() -> defaultdict:
+    """Per stream (``gt``, ``joints``, ``force_<leg>``, ...), its stamped rows: what
+    :func:`read_run` collects from a bag and the in-process transport records directly."""
+    return defaultdict(_Series)
+
+
+def series_columns(series: dict, end_time: float | None = None) -> dict:
+    """The time series aligned on the ground-truth stamps up to ``end_time``."""
     base_t = np.unique(np.asarray(series['gt'].t))
     if end_time is not None:
         base_t = base_t[base_t <= end_time + 1e-9]
@@ -187,9 +200,7 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
     cmd = series['cmd_vel'].on(base_t, 3)
     for k, key in enumerate(('vx', 'vy', 'wz')):
         columns[f'cmd_{key}'] = cmd[:, k]
-    checks = {'message_counts': dict(sorted(counts.items())),
-              'non_finite_messages': dict(sorted(nan_topics.items()))}
-    return columns, checks
+    return columns
 
 
 def _slip_values(msg) -> list[float]:

@@ -326,13 +326,20 @@ def _send_path(executor, node, publisher, message, processes) -> None:
 def _write_results(scenario: Scenario, folder: Path, rtf: float,
                    end_time: float | None = None) -> dict:
     columns, checks = analysis.read_run(folder / 'bag' / 'bag_0.mcap', end_time=end_time)
+    return write_results(scenario, folder, columns, checks, rtf)
+
+
+def write_results(scenario: Scenario, folder: Path, columns: dict, checks: dict, rtf: float,
+                  with_plots: bool = True) -> dict:
+    """summary.json, timeseries.csv and (``with_plots``) the plots of a run's columns."""
     columns = analysis.add_derived_columns(columns, scenario)
     stability = analysis.stability_margins(columns, analysis.in_contact(columns, scenario))
     columns['stability_margin'] = stability
     summary = analysis.summarize(columns, checks, scenario, rtf, stability)
     (folder / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     analysis.write_timeseries(columns, folder / 'timeseries.csv')
-    plots.write_plots(columns, reference_trajectory(scenario), folder, scenario.name)
+    if with_plots:
+        plots.write_plots(columns, reference_trajectory(scenario), folder, scenario.name)
     return summary
 
 
@@ -360,6 +367,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--gui', action='store_true', help='open the PyBullet window')
     parser.add_argument('--output', default='results',
                         help='root of the results folders (default: ./results)')
+    parser.add_argument('--transport', choices=('ros', 'inprocess'), default='ros',
+                        help='ros: the nodes in their own processes over DDS (default); '
+                             "inprocess: the world and the nodes' cores in this process, "
+                             'same lock-step data flow, no bag (hylos_bringup.inprocess)')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
     return parser
 
@@ -372,7 +383,11 @@ def main(argv=None) -> int:
             terrain_file=args.terrain_file, cell_size=args.cell_size,
             height_scale=args.height_scale, speed=args.speed, duration=args.duration,
             seed=args.seed, gui=True if args.gui else None)
-        folder = run(scenario, Path(args.output), quiet=args.quiet)
+        if args.transport == 'inprocess':
+            from hylos_bringup import inprocess
+            folder = inprocess.run(scenario, Path(args.output), quiet=args.quiet)
+        else:
+            folder = run(scenario, Path(args.output), quiet=args.quiet)
     except (ValueError, RunError, FileNotFoundError, OSError) as error:
         print(f'run_scenario: error: {error}', file=sys.stderr)
         return 1

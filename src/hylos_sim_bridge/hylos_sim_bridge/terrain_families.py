@@ -16,11 +16,19 @@ import math
 
 import numpy as np
 
-from hylos_sim_bridge.terrain import Terrain, _axes, _cosine_step, _grid
+from hylos_sim_bridge.terrain import (
+    TRACKS,
+    Terrain,
+    _axes,
+    _cosine_step,
+    _grid,
+    pothole,
+    step,
+)
 
+CELL = 0.04           # m, grid cell of every family
 RUN_IN = 0.5          # m of level ground ahead of the origin (front wheels at x = 0.31)
-TRACK_EDGE = 0.1      # m over which a one-track feature fades out across y = 0
-TRACKS = ('left', 'right', 'both')
+TRACK_EDGE = 0.1      # m over which a smooth one-track feature fades out across y = 0
 
 
 def _level(level) -> float:
@@ -72,7 +80,8 @@ def steps_parameters(level: float) -> dict:
 
 
 def steps_heights(x, y, level, rng, length):
-    """Cliffs (one cell wide) across one track or both, each up or down at random."""
+    """Cliffs (terrain.step, one cell wide) across one track or both, each up or down at
+    random."""
     p = steps_parameters(level)
     heights = np.zeros_like(x)
     edge = RUN_IN + 0.2 + rng.uniform(0.0, 0.2)
@@ -80,7 +89,9 @@ def steps_heights(x, y, level, rng, length):
         up = bool(rng.integers(2))
         track = TRACKS[int(rng.integers(3))]
         height = p['up_height'] if up else -p['down_height']
-        heights += height * (x >= edge) * _track(y, track)
+        if height != 0.0:
+            heights += step(height, edge, track, edge_width=CELL, cell_size=CELL,
+                            length=2.0 * (length + 2.0), width=4.0).height(x, y)
         edge += p['spacing'] + rng.uniform(0.0, 0.3)
     return heights
 
@@ -91,19 +102,18 @@ def potholes_parameters(level: float) -> dict:
 
 
 def potholes_heights(x, y, level, rng, length):
-    """Round holes with a flat floor and a half-cosine rim (a third of the radius),
-    ``density`` per metre of path, centred on a wheel track within 0.1 m."""
+    """Holes (terrain.pothole: flat floor, walls one cell wide), ``density`` per metre of
+    path, each centred on a wheel track within 0.1 m."""
     p = potholes_parameters(level)
     radius = p['diameter'] / 2.0
-    rim = radius / 3.0
     heights = np.zeros_like(x)
     count = max(1, int(round(p['density'] * (length - RUN_IN - 0.2))))
     for _ in range(count):
         cx = rng.uniform(RUN_IN + 0.2 + radius, length)
         cy = rng.choice((-0.15, 0.15)) + rng.uniform(-0.1, 0.1)
-        distance = np.hypot(x - cx, y - cy)
-        hole = 1.0 - _cosine_step((distance - (radius - rim)) / rim)
-        heights = np.minimum(heights, -p['depth'] * hole)
+        if p['depth'] > 0.0:
+            hole = pothole(p['depth'], p['diameter'], cx, cy, cell_size=CELL, size=1.0)
+            heights = np.minimum(heights, hole.height(x, y))
     return heights
 
 
@@ -171,7 +181,7 @@ def family_parameters(family: str, level: float) -> dict:
 
 
 def family_terrain(family: str = 'rough', level: float = 0.5, seed: int = 0,
-                   length: float = 3.0, cell_size: float = 0.04) -> Terrain:
+                   length: float = 3.0, cell_size: float = CELL) -> Terrain:
     """The grid of ``family`` at ``level`` for a crossing of ``length`` metres along +x."""
     family_parameters(family, level)
     for key, value in (('length', length), ('cell_size', cell_size)):

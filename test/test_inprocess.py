@@ -1,0 +1,33 @@
+"""The in-process transport runs the ROS pipeline's exact data flow: on the same scenario
+and seed, every figure of summary.json is identical to the ROS run's (the nodes are thin:
+a difference would be logic living in a node adapter)."""
+
+import json
+
+import pytest
+from hylos_bringup.run_scenario import run
+from hylos_bringup.scenario import load_scenario
+
+from hylos_bringup import inprocess
+
+# Describe the transport, not the run.
+TRANSPORT_FIELDS = {'real_time_factor', 'message_counts', 'non_finite_messages',
+                    'non_finite_topics'}
+
+
+@pytest.mark.closed_loop
+@pytest.mark.parametrize('name, duration', [('asymmetric', 4.0), ('slope_45', 5.5),
+                                            ('rough', 3.0)])
+def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration):
+    scenario = load_scenario(name).with_overrides(duration=duration)
+    ros = json.loads((run(scenario, tmp_path / 'ros', quiet=True)
+                      / 'summary.json').read_text())
+    folder = inprocess.run(scenario, tmp_path / 'inprocess', quiet=True)
+    local = json.loads((folder / 'summary.json').read_text())
+    assert local['samples'] == ros['samples'] == round(duration * 100) + 1
+    assert local['non_finite_messages'] == 0
+    differing = {key: (local.get(key), ros[key]) for key in sorted(set(ros) - TRANSPORT_FIELDS)
+                 if local.get(key) != ros[key]}
+    assert not differing
+    assert {p.name for p in folder.glob('*.png')} >= {'attitude.png', 'trajectory.png'}
+    assert (folder / 'timeseries.csv').is_file()
