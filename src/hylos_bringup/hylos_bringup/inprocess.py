@@ -21,6 +21,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import yaml
+from hylos_common.parameter_spec import load_spec
 from hylos_description.geometry import LEGS, load_default_geometry
 from hylos_description.rotations import quaternion_from_rpy, rpy_from_quaternion
 from hylos_posture.model.kinematics import Configuration
@@ -50,6 +51,9 @@ from hylos_bringup.scenario import (
 )
 
 NANO = 1_000_000_000
+SPEC_PACKAGES = {'sim_bridge': 'hylos_sim_bridge', 'state_estimator': 'hylos_posture',
+                 'posture_controller': 'hylos_posture', 'trajectory_controller': 'hylos_posture',
+                 'inverse_velocity_solver': 'hylos_posture'}
 _STEER = np.arange(2, 16, 4)
 
 
@@ -64,13 +68,25 @@ def _flatten(tree: dict, prefix: str = '') -> dict:
 
 
 def node_values(scenario: Scenario) -> dict[str, dict]:
-    """Per node, the parameters its process gets: nodes.yaml, then the scenario's
-    overrides (run_scenario's ``-p node:name:=value``)."""
+    """Per node, the parameters its process gets: its spec's defaults, nodes.yaml, then
+    the scenario's overrides (run_scenario's ``-p node:name:=value``), each checked
+    against the spec as the node checks it (ValueError naming the bad one)."""
     document = yaml.safe_load(config_path('nodes.yaml').read_text(encoding='utf-8'))
     values = {}
     for node, overrides in node_parameters(scenario).items():
-        values[node] = _flatten((document.get(node) or {}).get('ros__parameters') or {})
+        spec = load_spec(SPEC_PACKAGES[node], node)
+        values[node] = spec.defaults()
+        values[node].update(_flatten((document.get(node) or {}).get('ros__parameters') or {}))
         values[node].update(overrides)
+        for name, value in values[node].items():
+            if name == 'use_sim_time' or name.startswith('terrain.'):
+                continue   # rclpy's own; the terrain's, checked by make_terrain
+            try:
+                problem = spec[name].check(value)
+            except KeyError:
+                problem = 'no such parameter'
+            if problem:
+                raise ValueError(f'parameters.{node}.{name}: {problem}')
     return values
 
 
@@ -108,9 +124,9 @@ class Pipeline:
         self.posture.mode = p['mode']
         self.posture.gains = np.array(p['gains'], dtype=float)
         self.posture.rate_limits = np.array(p['rate_limits'], dtype=float)
-        self.posture.z_g = float(p.get('z_g', self.posture.z_g))
-        self.posture.half_wheelbase = float(p.get('half_wheelbase',
-                                                  self.posture.half_wheelbase))
+        # 0 takes the nominal legs' value (the core's default), as the node does.
+        self.posture.z_g = float(p['z_g']) or self.posture.z_g
+        self.posture.half_wheelbase = float(p['half_wheelbase']) or self.posture.half_wheelbase
         self.posture.slope_threshold = float(p['slope_threshold'])
         p = values['trajectory_controller']
         self.trajectory = TrajectoryControllerCore()
