@@ -8,6 +8,8 @@ from collections.abc import Callable
 from contextlib import ExitStack
 
 import rclpy
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -36,6 +38,21 @@ class SuiteNode(Node):
             overrides.append(Parameter('start_type_description_service', value=False))
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
         self._deferred = deque()
+        self._jump_handles = []
+
+    def on_clock_reset(self, reset: Callable[[], None]) -> None:
+        """Call ``reset`` after the node's clock jumps backwards (a simulator or a bag
+        restarted, docs/design.md, Pipeline and time, "Time faults"): stamps start again below the ones
+        buffered, so every time-dependent state must start again too. rclpy calls it from
+        the clock's update, in the executor's thread."""
+        def on_jump(_jump) -> None:
+            self.get_logger().warning('the clock jumped backwards: time-dependent state '
+                                      'reset')
+            reset()
+        threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                                  on_clock_change=False)
+        self._jump_handles.append(self.get_clock().create_jump_callback(
+            threshold, post_callback=on_jump))
 
     def create_publisher(self, *args, **kwargs):
         kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
@@ -85,8 +102,10 @@ class LeanExecutor(SingleThreadedExecutor):
         self._wait_key = None
         self._wait_set = None
 
-    def spin(self) -> None:
-        while self._context.ok() and not self._is_shutdown:
+    def spin(self, until: Callable[[], bool] | None = None) -> None:
+        """Spin until shut down, or until ``until()`` (checked at least every
+        WAKE_PERIOD)."""
+        while self._context.ok() and not self._is_shutdown and not (until and until()):
             idle = [node for node in self.get_nodes()
                     if getattr(node, 'has_deferred_work', False)]
             if not self.spin_round(0.0 if idle else self.WAKE_PERIOD) and idle:
@@ -190,34 +209,57 @@ def make_executor(context=None):
     return LeanExecutor(context=context)
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
+class _StopRequest:
+    """The SIGINT / SIGTERM handler: it only notes the request, which the executor sees
+    within its wake period. Raising KeyboardInterrupt from the handler instead lands at
+    any bytecode, inside rclpy's calls too (``take_message``), and came out as a
+    RuntimeError, exit code 1 and a traceback."""
+
+    def __init__(self):
+        self.signum = None
+
+    def __call__(self, signum, frame) -> None:
+        self.signum = signum
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
 
 
-def run_nodes(node_classes, args=None, description: str | None = None) -> None:
-    """The Jazzy ``main()`` idiom for one or several nodes in one executor; ``--help``
-    prints ``description`` (default: the first node's module docstring) and starts nothing.
+def run_nodes(node_classes, args=None, description: str | None = None) -> int:
+    """The Jazzy ``main()`` idiom for one or several nodes in one executor; the process
+    exit code. ``--help`` prints ``description`` (default: the first node's module
+    docstring) and starts nothing.
 
     rclpy's own signal handler would shut the context down before the nodes could say
-    goodbye; the solver must publish a zero command on the way out (docs/design.md, Safety), so
-    SIGINT and SIGTERM raise KeyboardInterrupt here and ``on_shutdown()`` runs while the
-    context is still valid.
+    goodbye; the solver must publish a zero command on the way out (docs/design.md,
+    Safety), so SIGINT and SIGTERM (once or several times) end the spin here,
+    ``on_shutdown()`` runs while the context is still valid, and the exit code is 0.
+    Invalid parameters at start give one fatal line and exit code 1.
     """
     if wants_help(None if args is None else args[1:]):
         print_usage(description or sys.modules[node_classes[0].__module__].__doc__)
-        return
+        return 0
+    stop = _StopRequest()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _raise_interrupt)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
     nodes = []
+    code = 0
     try:
-        nodes = [cls() for cls in node_classes]
+        for cls in node_classes:
+            if not stop:
+                nodes.append(cls())
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        executor.spin(until=lambda: bool(stop))
+    except ExternalShutdownException:
         pass
+    except ValueError as error:
+        if len(nodes) == len(node_classes):
+            raise
+        rclpy.logging.get_logger('run_nodes').fatal(f'bad parameters: {error}')
+        code = 1
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -231,3 +273,4 @@ def run_nodes(node_classes, args=None, description: str | None = None) -> None:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+    return code

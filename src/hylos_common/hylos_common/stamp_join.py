@@ -102,6 +102,11 @@ class StampJoin:
             self.reject('unpaired', f'{self.topic} {oldest} ns: its inputs never came')
         return True
 
+    def reset(self) -> None:
+        """Forget the pending triggers and the last answer (the clock went back)."""
+        self._pending.clear()
+        self.last_answered = None
+
     def first_ready(self) -> tuple[int, Any, Any] | None:
         """(stamp, trigger item, inputs) of the oldest pending stamp whose inputs are in,
         still pending; None if there is none."""

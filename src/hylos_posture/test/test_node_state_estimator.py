@@ -201,3 +201,36 @@ def test_node_rejects_absurd_values_and_future_stamps_without_touching_its_state
     assert 0.0 < odom[30 * MS].pose.pose.position.x < 0.01
     assert 'out_of_order' not in node.diagnostics.rejected
     assert node.diagnostics.status().level == WARN
+
+
+def test_node_starts_again_when_the_clock_jumps_back(rig):
+    """Issue 11 item 3: after a simulator restart every stamp was out of order until the
+    new time passed the old one. The jump back resets the joins and filters (the pose
+    stays) and the new stamps are answered at once."""
+    from rosgraph_msgs.msg import Clock
+    node, probe, executor = rig
+    clock_pub = probe.node.create_publisher(Clock, 'clock', 10)
+    assert spin_until(executor, lambda: clock_pub.get_subscription_count() > 0, 5.0)
+
+    def clock(ns):
+        msg = Clock()
+        set_stamp(msg.clock, ns)
+        clock_pub.publish(msg)
+        assert spin_until(executor, lambda: node.get_clock().now().nanoseconds == ns, 5.0)
+
+    odom = probe.history.setdefault('odom', {})
+    clock(50_000 * MS)
+    for k in range(3):
+        probe.sensors(50_000 * MS + k * 10 * MS, joint_velocity=forward(0.1))
+        assert spin_until(executor, lambda k=k: 50_000 * MS + k * 10 * MS in odom, 5.0)
+    pose = odom[50_020 * MS].pose.pose.position.x
+    assert pose > 0.0
+    clock(0)
+    probe.sensors(10 * MS, joint_velocity=forward(0.1))
+    assert spin_until(executor, lambda: 10 * MS in odom, 5.0)
+    assert 'out_of_order' not in node.diagnostics.rejected
+    # The pose is kept and nothing is integrated across the jump.
+    assert odom[10 * MS].pose.pose.position.x == pytest.approx(pose, abs=1e-12)
+    probe.sensors(20 * MS, joint_velocity=forward(0.1))
+    assert spin_until(executor, lambda: 20 * MS in odom, 5.0)
+    assert odom[20 * MS].pose.pose.position.x == pytest.approx(pose + 0.001, abs=1e-4)

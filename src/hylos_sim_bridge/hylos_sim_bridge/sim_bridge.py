@@ -22,12 +22,10 @@ import math
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from hylos_common.cli import print_usage, wants_help
 from hylos_common.messages import float_array
-from hylos_common.node import SuiteNode, make_executor
+from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameter_spec import ParameterField, load_spec
 from hylos_common.parameters import ParameterTable, declare_geometry
 from hylos_description.geometry import JOINT_NAMES, LEGS
@@ -35,7 +33,6 @@ from hylos_description.rotations import quaternion_from_rpy
 from hylos_description.urdf import robot_urdf
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -507,26 +504,4 @@ class SimBridge(SuiteNode):
 
 
 def main(args=None) -> int:
-    if wants_help(None if args is None else args[1:]):
-        print_usage(__doc__)
-        return 0
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimBridge()
-        executor = make_executor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        if node is None:
-            rclpy.logging.get_logger('sim_bridge').fatal(f'bad parameters: {error}')
-            rclpy.try_shutdown()
-            return 1
-        raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_nodes([SimBridge], args=args, description=__doc__)

@@ -27,6 +27,7 @@ Safety (docs/design.md): stale cmd_vel stops the horizontal motion; stale
 posture_rate or sensors stop everything (zero rates, steering held).
 """
 
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -200,6 +201,15 @@ class CmdVelSync:
         self.newest_sensor = None
         self._hits = 0
 
+    def restart(self) -> None:
+        """Start again as at start-up (the clock went back), keeping the settings and the
+        count of wait time-outs."""
+        self.buffer.clear()
+        self.in_step = True
+        self.waiting = False
+        self.first_sensor = self.newest_sensor = None
+        self._hits = 0
+
     def sensor(self, stamp: int) -> None:
         """Note a joint_states stamp (a zero-stamped cmd_vel counts as received then)."""
         if self.first_sensor is None:
@@ -282,6 +292,7 @@ class InverseVelocitySolver(SuiteNode):
         self._measured_gamma = None
         self._held_gamma = None
         self._stopped_for = None
+        self.on_clock_reset(self._restart_time)
 
         self._writer = JointStateWriter(JOINT_NAMES, 'base_link')
         self._writer.position[:] = NAN
@@ -332,6 +343,16 @@ class InverseVelocitySolver(SuiteNode):
             self.destroy_timer(self._watchdog)
             self._watchdog = self.create_timer(period, self._check_sensors)
         self._watchdog_period = period
+
+    def _restart_time(self) -> None:
+        for buffer in (self._joint_states, self._postures, self._planes, *self._forces):
+            buffer.clear()
+        self._join.reset()
+        self._last_rate_stamp = None
+        self.cmd_vel_sync.restart()
+        self._cmd_vel_timer.cancel()
+        self.core.reset_force_filter()
+        self._stopped_for = None
 
     # -- inputs --------------------------------------------------------------------------
 
@@ -598,9 +619,9 @@ class InverseVelocitySolver(SuiteNode):
         self.command_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
 
 
-def main(args=None):
-    run_nodes([InverseVelocitySolver], args=args)
+def main(args=None) -> int:
+    return run_nodes([InverseVelocitySolver], args=args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

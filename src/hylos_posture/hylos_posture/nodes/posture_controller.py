@@ -7,6 +7,8 @@ Modes: ``nominal`` (pi_n, sec. 4.2), ``slope`` (pi_s, sec. 4.3), ``commanded`` (
 latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
 """
 
+import sys
+
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from hylos_common.diagnostics import WARN, Diagnostics
@@ -138,6 +140,7 @@ class PostureController(SuiteNode):
         self._window = StampWindow(self, self.diagnostics)
         self._planes = StampedBuffer()
         self._join = StampJoin('posture', self._planes.find, self.diagnostics.reject)
+        self.on_clock_reset(self._restart_time)
         self._setpoint = None
         self._writer = JointStateWriter(POSTURE_NAMES, 'base_link')
         self.rate_pub = self.create_publisher(JointState, 'posture_rate', QOS)
@@ -155,6 +158,10 @@ class PostureController(SuiteNode):
         core.half_wheelbase = float(values['half_wheelbase']) or self._nominal_shape[1]
         core.slope_threshold = float(values['slope_threshold'])
         self.diagnostics.values['mode'] = core.mode
+
+    def _restart_time(self) -> None:
+        self._planes.clear()
+        self._join.reset()
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
@@ -216,9 +223,9 @@ class PostureController(SuiteNode):
                                    'commanded mode: no posture_setpoint yet, holding')
 
 
-def main(args=None):
-    run_nodes([PostureController], args=args)
+def main(args=None) -> int:
+    return run_nodes([PostureController], args=args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

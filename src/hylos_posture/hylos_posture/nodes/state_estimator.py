@@ -8,6 +8,7 @@ On each ``joint_states`` stamped t_k, paired with the ``imu`` and the four
 idle, ``stability_margin`` (named values, see STABILITY_NAMES) and ``odom``.
 """
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,12 +97,17 @@ class StateEstimatorCore:
         self.reset()
 
     def reset(self) -> None:
+        self.restart_time()
+        self.position = np.zeros(3)
+        self.yaw = 0.0
+
+    def restart_time(self) -> None:
+        """Forget the previous stamp (pi_dot filter, integration step), keep the pose:
+        the next estimate integrates nothing across the clock's jump."""
         self._stamp = None
         self._posture = None
         self._posture_rate = np.zeros(7)
         self._dt = None
-        self.position = np.zeros(3)
-        self.yaw = 0.0
         self._world_velocity = np.zeros(3)
         self._yaw_rate = 0.0
 
@@ -198,6 +204,7 @@ class StateEstimator(SuiteNode):
         self._imu = StampedBuffer()
         self._forces = [StampedBuffer() for _ in LEGS]
         self._join = StampJoin('joint_states', self._sensors_of, self.diagnostics.reject)
+        self.on_clock_reset(self._restart_time)
 
         self._posture_writer = JointStateWriter(POSTURE_NAMES, 'base_link')
         self._stability_writer = JointStateWriter(STABILITY_NAMES, 'base_link', velocity=False)
@@ -271,6 +278,14 @@ class StateEstimator(SuiteNode):
         if store_contact_force(self._forces[leg], LEGS[leg], msg, self.diagnostics,
                                self._bounds) and self._join:
             self._process()
+
+    def _restart_time(self) -> None:
+        self.run_deferred()
+        self._join.reset()
+        self._imu.clear()
+        for buffer in self._forces:
+            buffer.clear()
+        self.core.restart_time()
 
     def _republish(self) -> None:
         self.run_deferred()
@@ -386,9 +401,9 @@ class StateEstimator(SuiteNode):
                               f'tipping: force-angle margin {margin:.3f} rad')
 
 
-def main(args=None):
-    run_nodes([StateEstimator], args=args)
+def main(args=None) -> int:
+    return run_nodes([StateEstimator], args=args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -2,6 +2,8 @@
 time): the same classes as the separate executables, no code change, one hop of DDS less
 per message."""
 
+import sys
+
 from hylos_common.node import run_nodes
 
 from hylos_posture.nodes.inverse_velocity_solver import InverseVelocitySolver
@@ -12,9 +14,9 @@ from hylos_posture.nodes.trajectory_controller import TrajectoryController
 NODES = (StateEstimator, PostureController, TrajectoryController, InverseVelocitySolver)
 
 
-def main(args=None):
-    run_nodes(NODES, args=args, description=__doc__)
+def main(args=None) -> int:
+    return run_nodes(NODES, args=args, description=__doc__)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -22,6 +22,7 @@ onto the first one after it), so the path goes on from where the rover is.
 """
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +48,7 @@ ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
 # the rover stood (the solver stops without posture_rate), it did not travel.
 JUMP_DISTANCE = 0.1
 JUMP_YAW = 0.3
-JUMP_MAX_GAP = 0.2
+JUMP_MAX_GAP = 0.05
 # m: an odometric or path position beyond this is a broken estimator or a typo.
 ODOM_BOUND = 1e6
 
@@ -236,6 +237,7 @@ class TrajectoryController(SuiteNode):
         self._window = StampWindow(self, self.diagnostics)
         self._last_stamp = None
         self._last_pose = None
+        self.on_clock_reset(self._restart_time)
         self._untimed = None
         self._cmd = TwistStamped()
         self._cmd.header.frame_id = 'base_footprint'
@@ -256,6 +258,14 @@ class TrajectoryController(SuiteNode):
         self._path_speed = float(values['path_speed'])
         self._path_yaw_rate = float(values['path_yaw_rate'])
         self._odom_frame = values['odom_frame']
+
+    def _restart_time(self) -> None:
+        """Stamps start again: the next odom is answered, and not compared with the last
+        pose for a jump (the estimator keeps its pose across the clock's jump)."""
+        self._last_stamp = None
+        self._last_pose = None
+        if self._untimed is not None:
+            self.core.set_path(None)   # timed again from the next odom stamp
 
     def _on_path(self, msg: Path) -> None:
         if msg.header.frame_id not in ('', self._odom_frame):
@@ -347,9 +357,9 @@ class TrajectoryController(SuiteNode):
         self.diagnostics.values['cross_track'] = f'{result.errors[1]:.4f}'
 
 
-def main(args=None):
-    run_nodes([TrajectoryController], args=args)
+def main(args=None) -> int:
+    return run_nodes([TrajectoryController], args=args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
