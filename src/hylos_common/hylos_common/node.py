@@ -42,9 +42,9 @@ class SuiteNode(Node):
 
     def on_clock_reset(self, reset: Callable[[], None]) -> None:
         """Call ``reset`` after the node's clock jumps backwards (a simulator or a bag
-        restarted, docs/design.md, Pipeline and time, "Time faults"): stamps start again below the ones
-        buffered, so every time-dependent state must start again too. rclpy calls it from
-        the clock's update, in the executor's thread."""
+        restarted; docs/design.md, Pipeline and time, "Time faults"): stamps start again
+        below the ones buffered, so every time-dependent state must start again too. rclpy
+        calls it from the clock's update, in the executor's thread."""
         def on_jump(_jump) -> None:
             self.get_logger().warning('the clock jumped backwards: time-dependent state '
                                       'reset')
