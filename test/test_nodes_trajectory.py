@@ -67,8 +67,8 @@ def tick_until_moving(rig, stamp, step, timeout=10.0, x=0.0):
 
 
 def test_path_following_in_closed_loop_then_open_loop(rig):
-    # Matched: the first tick may take the discovery time.
-    tick(rig, T0, timeout=20.0)
+    # Matched: the first tick may take the discovery time. The rover stands at x = 0.2.
+    tick(rig, T0, x=0.2, timeout=20.0)
     rig.probe.path_pub.publish(path_msg([T0 + S, T0 + 3 * S], [(0.0, 0.0), (0.4, 0.0)]))
     # The controller has the path once a tick inside it gives the feed-forward.
     # Half way along, at x = 0.2 (odometry that teleports would be an estimator restart).
