@@ -16,5 +16,10 @@ _SESSION_LEASE = lease_domain_id()
 os.environ['ROS_DOMAIN_ID'] = str(_SESSION_LEASE.domain_id)
 
 
+def pytest_addoption(parser):
+    parser.addoption('--long', action='store_true', default=False,
+                     help='long variants: 10^4 fuzzed messages per input topic (test_fuzz)')
+
+
 def pytest_unconfigure(config):
     _SESSION_LEASE.release()
