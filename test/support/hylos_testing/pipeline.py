@@ -5,7 +5,8 @@ process (ground truth, clock, commands, diagnostics).
 
 :meth:`PipelineRig.kill` sends SIGKILL to one process (no clean shutdown, no goodbye
 command), :meth:`PipelineRig.restart` starts it again with the same arguments. Every wait
-is bounded (wall clock) and every process is stopped by pid on exit.
+is bounded (wall clock) and every process is stopped by pid on exit. The path is
+republished once a second, as publish_path does.
 """
 
 import math
@@ -24,6 +25,7 @@ from hylos_bringup.config import config_path
 PACKAGES = {**{name: 'hylos_posture' for name in CONTROL_NODES},
             'sim_bridge': 'hylos_sim_bridge'}
 NANO = 1_000_000_000
+PATH_PERIOD = 1.0    # wall s between repeats of the path (publish_path's period)
 
 
 def straight_scenario(length: float = 1.0, speed: float = 0.1, duration: float = 20.0,
@@ -46,12 +48,14 @@ class PipelineRig:
         self.parameters['sim_bridge'].update({'mode': mode, 'startup_observers': 1,
                                               **(bridge or {})})
         self.processes = {}
-        self.sim = 0.0            # newest clock (s)
-        self.truth = []           # (t, x, y, speed) of ground_truth/odom
-        self.commands = []        # (t, max |wheel rate|) of joint_commands
+        self.sim = 0.0            # newest clock (s) of the current bridge
+        self.epoch = 0            # bridge starts seen by the clock going back
+        self.truth = []           # (t, x, y, speed) of ground_truth/odom, this epoch
+        self.commands = []        # (epoch, t, max |wheel rate|) of joint_commands
         self.diagnostics = {}     # node name -> [DiagnosticStatus]
         self._lease = None
         self.context = None
+        self._path_sent = math.inf     # wall time of the last repeat of the path
 
     def __enter__(self) -> 'PipelineRig':
         import rclpy
@@ -123,11 +127,8 @@ class PipelineRig:
 
     def restart(self, name: str) -> float:
         """Start ``name`` again (same arguments); the sim time it happened at. A new
-        trajectory controller gets the path again, as publish_path republishes it."""
+        trajectory controller gets the path from the 1 Hz repeats (as from publish_path)."""
         self.start(name)
-        if name == 'trajectory_controller':
-            self.spin_until(lambda: name in self.node.get_node_names(), 60.0, f'{name} up')
-            self.deliver_path()
         return self.sim
 
     def deliver_path(self) -> None:
@@ -138,6 +139,7 @@ class PipelineRig:
         for _ in range(3):
             self._path_pub.publish(self._path)
             self.spin_for(0.1)
+        self._path_sent = time.monotonic()
 
     def log_tails(self) -> str:
         return '\n'.join(f'--- {name}\n{p.log_tail()}' for name, p in self.processes.items())
@@ -145,7 +147,12 @@ class PipelineRig:
     # -- observation -----------------------------------------------------------------
 
     def _on_clock(self, msg) -> None:
-        self.sim = max(self.sim, msg.clock.sec + msg.clock.nanosec / NANO)
+        t = msg.clock.sec + msg.clock.nanosec / NANO
+        if t < self.sim - 0.5:    # a restarted bridge: its clock starts again
+            self.epoch += 1
+            self.truth = []
+            self.sim = t
+        self.sim = max(self.sim, t)
 
     def _on_truth(self, msg) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
@@ -156,7 +163,7 @@ class PipelineRig:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
         rates = [abs(v) for n, v in zip(msg.name, msg.velocity, strict=False)
                  if n.endswith('wheel')]
-        self.commands.append((t, max(rates) if rates else math.nan))
+        self.commands.append((self.epoch, t, max(rates) if rates else math.nan))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -170,7 +177,11 @@ class PipelineRig:
         if given and it did not come."""
         deadline = time.monotonic() + timeout
         while not predicate():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now - self._path_sent >= PATH_PERIOD:
+                self._path_pub.publish(self._path)
+                self._path_sent = now
+            if now > deadline:
                 if what:
                     raise TimeoutError(f'{what}: not within {timeout} s\n{self.log_tails()}')
                 return False
