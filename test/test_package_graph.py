@@ -19,7 +19,7 @@ THIRD_PARTY = {
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'mcap': 'python3-mcap', 'mcap_ros2': 'python3-mcap-ros2', 'pybullet': 'python3-pybullet',
     'pybullet_utils': 'python3-pybullet', 'PIL': 'python3-pil', 'pyarrow': 'python3-pyarrow',
-    'ray': 'python3-ray',
+    'ray': 'python3-ray', 'imageio': 'python3-imageio', 'foxglove': 'python3-foxglove-sdk',
 }
 # The documented graph: who may depend on whom (bottom first).
 ALLOWED = {

@@ -24,6 +24,9 @@
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-pyarrow</exec_depend>
   <exec_depend>python3-ray</exec_depend>
+  <exec_depend>python3-pybullet</exec_depend>
+  <exec_depend>python3-imageio</exec_depend>
+  <exec_depend>python3-foxglove-sdk</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -15,6 +15,8 @@ setup(
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*')),
         ('share/' + package_name + '/config/campaigns', glob('config/campaigns/*')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
+        ('share/' + package_name + '/config/rviz', glob('config/rviz/*.rviz')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -28,6 +30,7 @@ setup(
             'campaign = hylos_bringup.campaign:main',
             'compare = hylos_bringup.compare:main',
             'publish_path = hylos_bringup.publish_path:main',
+            'live_view = hylos_bringup.live_view:main',
         ],
     },
 )

@@ -15,6 +15,7 @@ state_estimator:
     max_step: 0.5                     # s; a longer stamp gap restarts pi_dot and odometry
     odom_frame: odom
     base_frame: base_link
+    publish_tf: true                  # odom -> base_link on /tf (REP-105)
 posture_controller:
   ros__parameters:
     mode: nominal                     # nominal | slope | commanded | off

@@ -26,7 +26,7 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LATCHED_TOPICS = ('robot_description',)
+LATCHED_TOPICS = ('robot_description', 'tf_static', 'terrain')
 
 
 class TopicRecorder:

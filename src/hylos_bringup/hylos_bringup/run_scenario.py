@@ -33,6 +33,7 @@ from hylos_bringup.scenario import (
     load_scenario,
     node_parameters,
     reference_trajectory,
+    terrain_parameters,
     validate_terrain,
 )
 
@@ -54,6 +55,10 @@ KNOWN_TOPICS = {
     'cmd_vel': 'geometry_msgs/msg/TwistStamped',
     'reference_path': 'nav_msgs/msg/Path',
     'robot_description': 'std_msgs/msg/String',
+    # The 3D replay (docs/visualization.md): frames, and the ground as a latched marker.
+    '/tf': 'tf2_msgs/msg/TFMessage',
+    '/tf_static': 'tf2_msgs/msg/TFMessage',
+    'terrain': 'visualization_msgs/msg/Marker',
     **{f'contact_forces/{leg}': 'geometry_msgs/msg/WrenchStamped'
        for leg in ('fl', 'fr', 'rl', 'rr')},
 }
@@ -143,8 +148,13 @@ class RunState:
     tipped_at: float | None = None
 
 
-def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
-    """Run ``scenario``; returns its results folder. Raises RunError on failure."""
+def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = False,
+        live: tuple[str, int] | None = None) -> Path:
+    """Run ``scenario``; returns its results folder. Raises RunError on failure.
+
+    ``video``: also render video.mp4, video.gif and still.png from the run after it
+    (hylos_bringup.video). ``live``: serve every topic to Foxglove over its WebSocket
+    protocol at (host, port) while the run lasts (hylos_bringup.live_view)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -164,7 +174,14 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
     state = RunState()
     progress = Progress(scenario.duration) if not quiet else None
     odometry_cls = message_class('nav_msgs/msg/Odometry')
+    live_sink = None
     try:
+        if live is not None:
+            from hylos_bringup.live_view import FoxgloveSink, Tee
+            live_sink = FoxgloveSink(*live)
+            if not quiet:
+                print(f'[run_scenario] live view at ws://{live[0]}:{live_sink.port}',
+                      file=sys.stderr, flush=True)
         env = ros_environment(lease.domain_id, log_dir)
         rclpy.init(context=context, domain_id=lease.domain_id)
         node = rclpy.create_node('scenario_runner', context=context)
@@ -181,7 +198,8 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
                 state.last_advance_wall = time.monotonic()
             state.sim = max(state.sim, sim)
 
-        recorder = TopicRecorder(node, bag, on_clock)
+        recorder = TopicRecorder(node, bag if live_sink is None else Tee(bag, live_sink),
+                                 on_clock)
         for topic, type_name in KNOWN_TOPICS.items():
             recorder.subscribe(topic, type_name)
 
@@ -230,6 +248,8 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
             now = time.monotonic()
             if now - last_discovery > 1.0:
                 recorder.discover()
+                if live_sink is not None:
+                    live_sink.resend_latched()
                 last_discovery = now
             _check_alive(processes)
             if state.start_sim is not None and end_sim is None:
@@ -266,13 +286,37 @@ def run(scenario: Scenario, output: Path, quiet: bool = False) -> Path:
             rclpy.try_shutdown(context=context)
             bag.close()
             lease.release()
+            if live_sink is not None:
+                live_sink.close()
     write_metadata(bag)
     # The run ends at a stamp, not at whatever the recorder had received when it stopped,
     # so the same seed gives the same series and summary.
     end_time = end_sim if state.tipped_at is None else min(
         end_sim if end_sim is not None else math.inf, state.tipped_at + TIP_HOLD)
     _write_results(scenario, folder, rtf, end_time)
+    if video:
+        wall = time.monotonic()
+        files = _write_video(scenario, folder, state.tipped_at)
+        if not quiet:
+            print(f'[run_scenario] video: {files.frames} frames in '
+                  f'{time.monotonic() - wall:.1f} s', file=sys.stderr)
     return folder
+
+
+def _write_video(scenario: Scenario, folder: Path, tipped_at: float | None):
+    """The video of a finished run, from its series and its bag's robot_description; the
+    still shows the tip-over if there was one, else the middle of the run."""
+    from hylos_sim_bridge.terrain import make_terrain
+
+    from hylos_bringup.bag import read_bag
+    from hylos_bringup.video import render_video
+    columns = analysis.read_timeseries(folder / 'timeseries.csv')
+    urdf = next(read_bag(folder / 'bag' / 'bag_0.mcap', topics=['/robot_description']))[3]
+    terrain = make_terrain(scenario.terrain.kind,
+                           terrain_parameters(scenario.terrain, scenario.seed))
+    reference = reference_trajectory(scenario)
+    return render_video(columns, urdf.data, terrain, (reference.x, reference.y), folder,
+                        still_time=tipped_at)
 
 
 def _rtf(state: RunState) -> float:
@@ -343,6 +387,14 @@ def write_results(scenario: Scenario, folder: Path, columns: dict, checks: dict,
     return summary
 
 
+def parse_address(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` -> (host, port); ValueError naming the problem."""
+    host, _, port = text.rpartition(':')
+    if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f'--live-address must be HOST:PORT, got {text!r}')
+    return host, int(port)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='run_scenario',
@@ -372,6 +424,14 @@ def build_parser() -> argparse.ArgumentParser:
                              "inprocess: the world and the nodes' cores in this process, "
                              'same lock-step data flow, no bag (hylos_bringup.inprocess)')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    parser.add_argument('--video', action='store_true',
+                        help='also write video.mp4, video.gif and still.png (rendered '
+                             'headless after the run)')
+    parser.add_argument('--live', action='store_true',
+                        help='serve the run to Foxglove (WebSocket) while it lasts')
+    parser.add_argument('--live-address', default='127.0.0.1:8765', metavar='HOST:PORT',
+                        help='where --live listens (default: 127.0.0.1:8765, this machine '
+                             'only)')
     return parser
 
 
@@ -383,11 +443,15 @@ def main(argv=None) -> int:
             terrain_file=args.terrain_file, cell_size=args.cell_size,
             height_scale=args.height_scale, speed=args.speed, duration=args.duration,
             seed=args.seed, gui=True if args.gui else None)
+        live = parse_address(args.live_address) if args.live else None
         if args.transport == 'inprocess':
+            if args.video or live is not None:
+                raise ValueError('--video and --live need --transport ros')
             from hylos_bringup import inprocess
             folder = inprocess.run(scenario, Path(args.output), quiet=args.quiet)
         else:
-            folder = run(scenario, Path(args.output), quiet=args.quiet)
+            folder = run(scenario, Path(args.output), quiet=args.quiet, video=args.video,
+                         live=live)
     except (ValueError, RunError, FileNotFoundError, OSError) as error:
         print(f'run_scenario: error: {error}', file=sys.stderr)
         return 1

@@ -6,6 +6,7 @@ from collections.abc import Iterable
 
 from geometry_msgs.msg import TransformStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
 from tf2_msgs.msg import TFMessage
 
 # tf2_ros's TransformBroadcaster and StaticTransformBroadcaster profiles. /tf and
@@ -17,6 +18,13 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def create_tf_publisher(node, static: bool = False):
+    """A publisher of ``/tf`` (or ``/tf_static``, latched) on ``node``."""
+    if static:
+        return node.create_publisher(TFMessage, TF_STATIC_TOPIC, TF_STATIC_QOS)
+    return node.create_publisher(TFMessage, TF_TOPIC, TF_QOS)
 
 
 def set_transform(transform: TransformStamped, translation, rotation) -> None:

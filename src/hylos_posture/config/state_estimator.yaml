@@ -43,3 +43,9 @@ state_estimator:
     type: string
     default_value: base_link
     description: child frame of the odometry
+  publish_tf:
+    type: bool
+    default_value: true
+    description: >-
+      publish odom_frame -> base_frame on /tf from the odometry (REP-105; the only
+      publisher of that transform)

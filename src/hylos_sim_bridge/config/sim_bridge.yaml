@@ -191,3 +191,10 @@ sim_bridge:
     default_value: base_link
     description: platform frame id
     read_only: true
+  publish_link_tf:
+    type: bool
+    default_value: true
+    description: >-
+      publish the URDF link tree on /tf from the joint values; false where
+      robot_state_publisher does it from robot_description and joint_states
+    read_only: true

@@ -4,7 +4,9 @@
 It wraps a :class:`~hylos_sim_bridge.world.HylosWorld` and serves what a real Hylos
 driver serves (``joint_states``, ``imu``, ``contact_forces/{leg}``, ``joint_commands``)
 plus ``clock``, ``ground_truth/odom``, ``ground_truth/wheel_slip``, ``robot_description``
-(transient local) and ``diagnostics``.
+(transient local) and ``diagnostics``; for viewers, the link tree on ``/tf`` (parameter
+``publish_link_tf``), world -> odom on ``/tf_static`` and the ground as a latched Marker
+on ``terrain`` (docs/visualization.md).
 
 Modes (section 5). ``lockstep``: publish the sensors stamped t_k, wait for a
 ``joint_commands`` stamped t_k (at most ``step_timeout`` wall seconds, then warn, zero the
@@ -28,6 +30,7 @@ from hylos_common.messages import float_array
 from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameter_spec import ParameterField, load_spec
 from hylos_common.parameters import ParameterTable, declare_geometry
+from hylos_common.tf import TfWriter, create_tf_publisher, set_transform
 from hylos_description.geometry import JOINT_NAMES, LEGS
 from hylos_description.rotations import quaternion_from_rpy
 from hylos_description.urdf import robot_urdf
@@ -38,8 +41,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
+from visualization_msgs.msg import Marker
 
 from hylos_sim_bridge.terrain import TERRAIN_DEFAULTS, TERRAINS, make_terrain
+from hylos_sim_bridge.visualization import WORLD_FRAME, LinkTreeTf, terrain_marker
 from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
 
 TIMER_PERIOD = 0.02          # wall seconds between time-out checks
@@ -157,8 +162,10 @@ class SimBridge(SuiteNode):
         self.pub_slip = self.create_publisher(JointState, 'ground_truth/wheel_slip', qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos)
         self.pub_description = self.create_publisher(String, 'robot_description', latched)
-        self.pub_description.publish(String(data=robot_urdf(self.geometry)))
+        urdf = robot_urdf(self.geometry)
+        self.pub_description.publish(String(data=urdf))
         self._messages = self._make_messages()
+        self._start_viewer_topics(urdf, p)
 
         self._rates = np.zeros(16)
         self._steer = np.zeros(4)
@@ -190,6 +197,29 @@ class SimBridge(SuiteNode):
             f'{self.mode} on terrain {p["terrain"].name!r}, physics {p["physics_rate"]:g} Hz, '
             f'control {p["control_rate"]:g} Hz, spawned at ({p["start_x"]:g}, '
             f'{p["start_y"]:g}, yaw {p["start_yaw"]:g})')
+
+    def _start_viewer_topics(self, urdf: str, p: dict) -> None:
+        """The terrain marker and world -> odom (latched), and the link tree on /tf
+        unless robot_state_publisher does it (docs/visualization.md)."""
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_terrain = self.create_publisher(Marker, 'terrain', latched)
+        self.pub_terrain.publish(terrain_marker(p['terrain'], (p['start_x'], p['start_y'])))
+        self.link_tf = None
+        if self.get_parameter('publish_link_tf').value:
+            self.link_tf = LinkTreeTf(urdf, JOINT_NAMES)
+            self.pub_tf = create_tf_publisher(self)
+        # odom starts at the spawn pose's x, y and yaw (the runner's initial_pose) and at
+        # z = 0 (DESIGN.md sec. 3): its origin is the spawn height above world.
+        statics = self.link_tf.static_transforms() if self.link_tf is not None else []
+        writer = TfWriter([(WORLD_FRAME, self.odom_frame)]
+                          + [(t.parent, t.child) for t in statics])
+        set_transform(writer.transform(self.odom_frame),
+                      (0.0, 0.0, float(self.world.read().position[2])), (0.0, 0.0, 0.0, 1.0))
+        for t in statics:
+            set_transform(writer.transform(t.child), t.translation, t.rotation)
+        self.pub_tf_static = create_tf_publisher(self, static=True)
+        self.pub_tf_static.publish(writer.stamped(self._messages['clock'].clock))
 
     # -- parameters -------------------------------------------------------------------
 
@@ -329,6 +359,9 @@ class SimBridge(SuiteNode):
     def _publish_step(self) -> None:
         self._fill()
         self._publish_messages()
+        if self.link_tf is not None:   # once per stamp: tf2 warns of repeated ones
+            self.pub_tf.publish(self.link_tf.message(self._reading.joint_position,
+                                                     self._messages['clock'].clock))
         self._published_at = time.monotonic()
         ns = self.stamp_ns
         period = int(self._timeouts['diagnostics_period'] * NANO)

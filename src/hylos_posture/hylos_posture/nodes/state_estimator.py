@@ -25,6 +25,7 @@ from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameter_spec import load_spec
 from hylos_common.parameters import ParameterTable, declare_geometry
 from hylos_common.stamp_join import StampedBuffer, StampJoin
+from hylos_common.tf import TfWriter, create_tf_publisher, set_transform
 from hylos_description.geometry import JOINT_NAMES, LEGS, POSTURE_NAMES, Geometry
 from hylos_description.rotations import (
     quaternion_from_rpy,
@@ -194,6 +195,7 @@ class StateEstimator(SuiteNode):
         self.diagnostics = Diagnostics(self)
         self.core = StateEstimatorCore(self.geometry)
         self._odom = Odometry()
+        self._tf = TfWriter([('odom', 'base_link')])
         self.params = ParameterTable(self, load_spec('hylos_posture', 'state_estimator'),
                                      self._apply_parameters)
         self.params.start()
@@ -214,6 +216,7 @@ class StateEstimator(SuiteNode):
         self.posture_pub = self.create_publisher(JointState, 'posture', QOS)
         self.plane_pub = self.create_publisher(PoseStamped, 'contact_plane', QOS)
         self.odom_pub = self.create_publisher(Odometry, 'odom', QOS)
+        self.tf_pub = create_tf_publisher(self)
         self.stability_pub = self.create_publisher(JointState, 'stability_margin', QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS)
         self.create_subscription(Imu, 'imu', self._on_imu, QOS)
@@ -230,6 +233,10 @@ class StateEstimator(SuiteNode):
         self._use_forces = bool(values['use_contact_forces'])
         self._odom.header.frame_id = str(values['odom_frame'])
         self._odom.child_frame_id = str(values['base_frame'])
+        self._publish_tf = bool(values['publish_tf'])
+        transform = self._tf.msg.transforms[0]
+        transform.header.frame_id = self._odom.header.frame_id
+        transform.child_frame_id = self._odom.child_frame_id
 
     # -- inputs --------------------------------------------------------------------------
 
@@ -380,6 +387,10 @@ class StateEstimator(SuiteNode):
         lin.x, lin.y, lin.z = (float(v) for v in out.linear_velocity)
         ang.x, ang.y, ang.z = (float(v) for v in out.angular_velocity)
         self.odom_pub.publish(odom)
+        if self._publish_tf:
+            # Not on a lock-step repeat (_republish): tf2 warns of repeated stamps.
+            set_transform(self._tf.msg.transforms[0], (p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+            self.tf_pub.publish(self._tf.stamped(stamp_msg))
 
     def _publish_stability(self, stamp_msg, out: PostureOutput, margin: float) -> None:
         estimate = out.estimate
