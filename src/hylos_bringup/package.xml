@@ -26,6 +26,7 @@
   <exec_depend>python3-ray</exec_depend>
   <exec_depend>python3-pybullet</exec_depend>
   <exec_depend>python3-imageio</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-foxglove-sdk</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -98,14 +98,37 @@ def verdicts(summaries: list[dict]) -> list[str]:
     return lines
 
 
+def side_by_side(folders: list[Path], output: Path) -> Path:
+    """The runs' still.png (``run_scenario --video``) in one row, each titled with its
+    scenario, as a small PNG (the README's picture)."""
+    from PIL import Image, ImageDraw
+    stills = [Image.open(find_summary(f).parent / 'still.png').convert('RGB')
+              for f in folders]
+    width, height = sum(s.width for s in stills), max(s.height for s in stills)
+    row = Image.new('RGB', (width, height), 'white')
+    x = 0
+    for folder, still in zip(folders, stills, strict=True):
+        row.paste(still, (x, 0))
+        name = find_summary(folder).parent.parent.name
+        ImageDraw.Draw(row).text((x + 8, 6), name, fill=(20, 20, 20))
+        x += still.width
+    output.parent.mkdir(parents=True, exist_ok=True)
+    row.quantize(colors=128).save(output, optimize=True)
+    return output
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog='compare', description='Compare the summaries of scenario runs with the paper.')
     parser.add_argument('folders', nargs='+',
                         help='run folders (results/<scenario>/<time>) or scenario folders')
+    parser.add_argument('--stills', metavar='PNG',
+                        help="also write the runs' still.png side by side to this file")
     args = parser.parse_args(argv)
     try:
         summaries = [json.loads(find_summary(f).read_text()) for f in args.folders]
+        if args.stills:
+            print(f'stills: {side_by_side([Path(f) for f in args.folders], Path(args.stills))}')
     except (FileNotFoundError, json.JSONDecodeError) as error:
         print(f'compare: error: {error}', file=sys.stderr)
         return 1
