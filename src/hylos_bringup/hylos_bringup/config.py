@@ -27,3 +27,21 @@ def node_section(name: str, params_file: str | Path | None = None) -> dict:
     with open(params_file or config_path('nodes.yaml'), encoding='utf-8') as stream:
         sections = yaml.safe_load(stream) or {}
     return dict((sections.get(name) or {}).get('ros__parameters') or {})
+
+
+def robot_state_publisher(namespace: str, use_sim_time: bool, remappings) -> list:
+    """A robot_state_publisher Node for the URDF of hylos.yaml where the ament index has
+    one (a full ROS install), else nothing: the bridge then publishes the link tree
+    itself (``publish_link_tf``, docs/visualization.md)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    try:
+        get_package_prefix('robot_state_publisher')
+    except PackageNotFoundError:
+        return []
+    from hylos_description.geometry import load_default_geometry
+    from hylos_description.urdf import robot_urdf
+    from launch_ros.actions import Node
+    return [Node(package='robot_state_publisher', executable='robot_state_publisher',
+                 namespace=namespace, output='screen', remappings=remappings,
+                 parameters=[{'robot_description': robot_urdf(load_default_geometry()),
+                              'use_sim_time': use_sim_time}])]

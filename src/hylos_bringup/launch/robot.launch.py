@@ -2,11 +2,13 @@
 
 Starts the four control nodes only, each with its section of nodes.yaml; the robot's
 driver serves the hardware topics of docs/design.md, "Topic contract" (joint_states, imu,
-contact_forces/*, joint_commands). Arguments: ``namespace``, ``use_sim_time`` (false on
-hardware), ``posture_mode`` (nominal, slope, commanded, off), ``trajectory_mode``
-(open_loop, closed_loop), ``params_file`` (defaults to the installed nodes.yaml). With
-``use_sim_time`` under a namespace, the clock is ``<namespace>/clock`` like every other
-topic, so each node has rclpy's absolute ``/clock`` remapped to the relative ``clock``.
+contact_forces/*, joint_commands); robot_state_publisher, where installed, turns
+robot_description and joint_states into the link tree on /tf. Arguments: ``namespace``,
+``use_sim_time`` (false on hardware), ``posture_mode`` (nominal, slope, commanded, off),
+``trajectory_mode`` (open_loop, closed_loop), ``params_file`` (defaults to the installed
+nodes.yaml). With ``use_sim_time`` under a namespace, the clock is ``<namespace>/clock``
+like every other topic, so each node has rclpy's absolute ``/clock`` remapped to the
+relative ``clock``.
 """
 
 from launch import LaunchDescription
@@ -23,7 +25,7 @@ CLOCK_REMAP = [('/clock', 'clock')]
 
 
 def _nodes(context):
-    from hylos_bringup.config import config_path, node_section
+    from hylos_bringup.config import config_path, node_section, robot_state_publisher
 
     params_file = LaunchConfiguration('params_file').perform(context) or config_path(
         'nodes.yaml')
@@ -38,7 +40,8 @@ def _nodes(context):
                  parameters=[node_section(name, params_file),
                              {'use_sim_time': use_sim_time, **modes.get(name, {})}],
                  remappings=CLOCK_REMAP, output='screen')
-            for package, name in NODES]
+            for package, name in NODES] + robot_state_publisher(namespace, use_sim_time,
+                                                                CLOCK_REMAP)
 
 
 def generate_launch_description():

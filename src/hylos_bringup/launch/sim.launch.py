@@ -2,8 +2,10 @@
 
 Starts ``sim_bridge`` (PyBullet, lock-step) and the four control nodes, each with its
 section of nodes.yaml and the scenario's overrides (the parameters ``run_scenario`` gives
-them), plus ``publish_path`` for the scenario's planned path. Arguments: ``scenario`` (a
-name in config/scenarios or a YAML file), ``gui``, ``namespace``, ``use_sim_time``.
+them), plus ``publish_path`` for the scenario's planned path, and robot_state_publisher
+where it is installed (else the bridge publishes the link tree on /tf itself). Arguments:
+``scenario`` (a name in config/scenarios or a YAML file), ``gui``, ``namespace``,
+``use_sim_time``.
 Under a namespace every topic moves with it, the bridge's ``clock`` included, so each node
 has rclpy's absolute ``/clock`` remapped to the relative ``clock`` (docs/design.md,
 "Topic contract"). For recorded, judged runs use ``run_scenario`` instead.
@@ -26,7 +28,7 @@ CLOCK_REMAP = [('/clock', 'clock')]
 def _nodes(context):
     from hylos_bringup.scenario import load_scenario, node_parameters
 
-    from hylos_bringup.config import config_path, node_section
+    from hylos_bringup.config import config_path, node_section, robot_state_publisher
 
     params_file = config_path('nodes.yaml')
     scenario_arg = LaunchConfiguration('scenario').perform(context)
@@ -35,11 +37,13 @@ def _nodes(context):
     namespace = LaunchConfiguration('namespace').perform(context)
     use_sim_time = LaunchConfiguration('use_sim_time').perform(context).lower() == 'true'
     overrides = node_parameters(scenario)
-    actions = []
+    actions = robot_state_publisher(namespace, use_sim_time, CLOCK_REMAP)
     for package, name in NODES:
         parameters = dict(overrides[name], use_sim_time=use_sim_time)
         if name == 'sim_bridge':
             parameters['startup_observers'] = 0   # no recorder here to hold t_0 for
+            # The link tree is robot_state_publisher's job where it is installed.
+            parameters['publish_link_tf'] = not actions
         actions.append(Node(package=package, executable=name, name=name, namespace=namespace,
                             parameters=[node_section(name, params_file), parameters],
                             remappings=CLOCK_REMAP, output='screen'))
