@@ -370,6 +370,9 @@ def node_parameters(scenario: Scenario) -> dict[str, dict]:
                    'start.yaw': scenario.start[2]})
     for key, value in terrain_parameters(scenario.terrain, scenario.seed).items():
         bridge[f'terrain.{key}'] = value
+    # odom starts at the start pose, so that the path, written in terrain (world)
+    # coordinates, is a valid odom path (DESIGN.md section 3).
+    params['state_estimator']['initial_pose'] = [float(v) for v in scenario.start]
     params['posture_controller']['mode'] = scenario.posture_mode
     params['trajectory_controller']['mode'] = scenario.trajectory.controller
     for node, values in scenario.parameters.items():

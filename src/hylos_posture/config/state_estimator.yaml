@@ -35,6 +35,16 @@ state_estimator:
     validation:
       bounds<>: [0.0, 10.0]
       gt<>: [0.0]
+  initial_pose:
+    type: double_array
+    default_value: [0.0, 0.0, 0.0]
+    description: >-
+      pose [x (m), y (m), yaw (rad)] of base_link in odom at the start (a real robot keeps
+      0; the scenario runner sets the scenario's start pose); setting it restarts the
+      odometry there
+    validation:
+      fixed_size<>: [3]
+      element_bounds<>: [-1.0e6, 1.0e6]
   odom_frame:
     type: string
     default_value: odom

@@ -97,10 +97,13 @@ class StateEstimatorCore:
         self.max_step = max_step
         self.reset()
 
-    def reset(self) -> None:
+    def reset(self, initial_pose=(0.0, 0.0, 0.0)) -> None:
+        """Forget the history; the odometry restarts at ``initial_pose`` (x, y, yaw) in
+        odom, with G at z = 0 (DESIGN.md section 3: odom starts at the robot's start)."""
         self.restart_time()
-        self.position = np.zeros(3)
-        self.yaw = 0.0
+        x, y, yaw = (float(v) for v in initial_pose)
+        self.position = np.array([x, y, 0.0])
+        self.yaw = yaw
 
     def restart_time(self) -> None:
         """Forget the previous stamp (pi_dot filter, integration step), keep the pose:
@@ -231,6 +234,10 @@ class StateEstimator(SuiteNode):
         self.core.max_step = float(values['max_step'])
         self._tolerance = int(round(float(values['sync_tolerance']) * 1e9))
         self._use_forces = bool(values['use_contact_forces'])
+        pose = [float(v) for v in values['initial_pose']]
+        if pose != getattr(self, '_initial_pose', None):
+            self._initial_pose = pose
+            self.core.reset(pose)
         self._odom.header.frame_id = str(values['odom_frame'])
         self._odom.child_frame_id = str(values['base_frame'])
         self._publish_tf = bool(values['publish_tf'])
