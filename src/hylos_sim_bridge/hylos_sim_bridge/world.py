@@ -129,6 +129,23 @@ def nominal_wheel_centres(geometry: Geometry, alpha=None, beta=None) -> np.ndarr
     return geometry.hips + reach
 
 
+def leg_angles(geometry: Geometry, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha, beta), each (4,), that put each wheel centre at ``reach`` (4, 2): its
+    (x, z) from the hip in base_link, the inverse of eq. 20 with the knee on the side of
+    the nominal leg (sign of beta kept). Out of reach, the leg stretches towards it; the
+    angles are clipped to the joint limits of hylos.yaml."""
+    g = geometry
+    reach = np.asarray(reach, dtype=float)
+    dx, dz = reach[:, 0], reach[:, 1]
+    cos_beta = (dx * dx + dz * dz - g.l1 ** 2 - g.l2 ** 2) / (2.0 * g.l1 * g.l2)
+    beta = np.sign(g.beta_nominal) * np.arccos(np.clip(cos_beta, -1.0, 1.0))
+    alpha = np.arctan2(dz, dx) - np.arctan2(g.l2 * np.sin(beta), g.l1 + g.l2 * np.cos(beta))
+    # Rear legs live near alpha = pi (DESIGN.md section 3): unwrap towards the nominal.
+    alpha = g.alpha_nominal + np.remainder(alpha - g.alpha_nominal + math.pi,
+                                           2.0 * math.pi) - math.pi
+    return (np.clip(alpha, g.alpha_min, g.alpha_max), np.clip(beta, g.beta_min, g.beta_max))
+
+
 def _matrix(quaternion) -> np.ndarray:
     return np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
 
@@ -319,38 +336,54 @@ class HylosWorld:
         return rests
 
     def spawn(self, x: float, y: float, yaw: float) -> None:
-        """Place the rover at (x, y, yaw) in the nominal posture, resting on the ground.
+        """Place the rover at (x, y, yaw) at rest on the ground, every wheel touching.
 
-        The platform is tilted to the plane that best fits the four wheel rest heights
-        and lowered until the first wheel touches, then the physics settles for
-        SETTLE_TIME with the legs held: the rover is never dropped. Time restarts at 0.
+        The platform is parallel to the plane that best fits the rest heights of the four
+        wheel centres, with G at the nominal height above it (the nominal wheel centre
+        offset along its normal, i.e. z_g over the contact plane) and the nominal half
+        wheelbases; each leg is then set (:func:`leg_angles`) so that its wheel rests on
+        the ground under it, SPAWN_CLEARANCE above. The physics settles for SETTLE_TIME
+        with the legs held: the rover is neither dropped nor left on three wheels. Time
+        restarts at 0.
         """
         for value, key in ((x, 'x'), (y, 'y'), (yaw, 'yaw')):
             if not math.isfinite(value):
                 raise ValueError(f'spawn: {key} must be finite, got {value!r}')
         c, g = self.client, self.geometry
         c.resetBasePositionAndOrientation(self.robot, [x, y, 1.0e4], [0, 0, 0, 1])
-        nominal = np.zeros(16)
-        nominal[0::4], nominal[1::4] = g.alpha_nominal, g.beta_nominal
-        for joint, angle in zip(self.joint_index, nominal, strict=True):
-            c.resetJointState(self.robot, joint, float(angle), 0.0)
-        self._leg_reference = nominal[self._legs].copy()
-        local = nominal_wheel_centres(g)
+        nominal = nominal_wheel_centres(g)
+        local = nominal.copy()
+        height = -float(np.mean(nominal[:, 2]))    # G above the wheel centres' plane
         roll = pitch = 0.0
-        for _ in range(2):
+        origin = np.array([x, y, 0.0])
+        for _ in range(3):
             rotation = rotation_matrix(roll, pitch, yaw)
-            offsets = local @ rotation.T
-            centres_xy = np.array([x, y]) + offsets[:, :2]
-            rests = self._wheel_rest_heights(centres_xy, yaw)
+            centres = origin + local @ rotation.T
+            rests = self._wheel_rest_heights(centres[:, :2], yaw) + SPAWN_CLEARANCE
             # Least-squares plane z = a + b x + c y through the rest heights.
-            design = np.column_stack((np.ones(4), centres_xy))
-            _, b, cc = np.linalg.lstsq(design, rests, rcond=None)[0]
+            design = np.column_stack((np.ones(4), centres[:, :2]))
+            a, b, cc = np.linalg.lstsq(design, rests, rcond=None)[0]
             normal = np.array([-b, -cc, 1.0]) / math.sqrt(1.0 + b * b + cc * cc)
             roll, pitch = _roll_pitch_from_normal(normal, yaw)
-        rotation = rotation_matrix(roll, pitch, yaw)
-        offsets = local @ rotation.T
-        z = float(np.max(rests - offsets[:, 2])) + SPAWN_CLEARANCE
-        c.resetBasePositionAndOrientation(self.robot, [x, y, z],
+            rotation = rotation_matrix(roll, pitch, yaw)
+            origin = np.array([x, y, a + b * x + cc * y]) + height * normal
+            # Each wheel centre along the platform's z axis from its nominal place, down to
+            # its own rest height: z_world(p + s e_z) = rest.
+            base = origin + nominal @ rotation.T
+            drop = (rests - base[:, 2]) / rotation[2, 2]
+            alpha, beta = leg_angles(g, (nominal - g.hips)[:, [0, 2]]
+                                     + np.column_stack((np.zeros(4), drop)))
+            local = nominal_wheel_centres(g, alpha, beta)
+        # The first touch: the lowest point of the platform where no wheel is below ground.
+        centres = origin + local @ rotation.T
+        rests = self._wheel_rest_heights(centres[:, :2], yaw) + SPAWN_CLEARANCE
+        origin[2] += float(np.max(rests - centres[:, 2]))
+        angles = np.zeros(16)
+        angles[0::4], angles[1::4] = alpha, beta
+        for joint, angle in zip(self.joint_index, angles, strict=True):
+            c.resetJointState(self.robot, joint, float(angle), 0.0)
+        self._leg_reference = angles[self._legs].copy()
+        c.resetBasePositionAndOrientation(self.robot, origin.tolist(),
                                           quaternion_from_rpy(roll, pitch, yaw).tolist())
         c.resetBaseVelocity(self.robot, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
         self.set_command(np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4))

@@ -242,6 +242,28 @@ def test_spawn_on_rough_ground_is_settled_not_dropped():
         world.close()
 
 
+def test_spawn_conforms_the_legs_to_the_ground_under_each_wheel():
+    """Every wheel touches at spawn and carries load, and nothing moves afterwards: on
+    rough ground and with the front-left wheel alone beyond a 0.06 m drop (four contact
+    points off any plane: the nominal legs would leave one wheel in the air)."""
+    for terrain, x, yaw in ((make_terrain('rough', {'seed': 3, 'amplitude': 0.05}), 0.4, 0.3),
+                            (make_terrain('step', {'height': -0.06, 'position': 0.4}), 0.2,
+                             0.0)):
+        world = HylosWorld(GEOMETRY, terrain)
+        try:
+            world.spawn(x, 0.0, yaw)
+            first = world.read()
+            assert np.all(first.wheel_in_contact)
+            loads = first.contact_force[:, 2]
+            assert np.all(loads > 0.3 * GEOMETRY.total_mass * 9.81 / 4), loads
+            world.step(200)
+            later = world.read()
+            assert abs(later.position[2] - first.position[2]) < 0.002
+            assert np.max(np.abs(later.rpy[:2] - first.rpy[:2])) < math.radians(0.2)
+        finally:
+            world.close()
+
+
 def test_noise_is_seeded_and_off_means_exact():
     noise = SensorNoise(attitude=0.01, gyro=0.01, accel=0.1, encoder_resolution=0.001,
                         joint_velocity=0.01, contact_force=0.5)
