@@ -81,6 +81,20 @@ def test_contact_chatter_is_not_a_lift_off_but_a_real_one_is():
     assert np.allclose(metrics.moving_average(np.full(7, 3.0), 4), 3.0)
 
 
+def test_margin_recovery_counts_from_the_return_of_the_whole_stance():
+    t = np.arange(300) * 0.01
+    whole = ~((t >= 0.5) & (t < 0.9))               # a wheel in the air for 0.4 s
+    margin = np.radians(np.where(t < 0.5, 20.0, np.where(t < 1.2, 0.5, 18.0)))
+    figures = metrics.margin_recovery(t, margin, whole, math.radians(10.0))
+    assert metrics.contact_returns(t, whole) == pytest.approx([0.9])
+    assert figures['contact_returns'] == 1
+    assert figures['margin_recovery_max_s'] == pytest.approx(0.3)
+    never = metrics.margin_recovery(t, np.zeros_like(t), whole, math.radians(10.0))
+    assert never['margin_recovery_max_s'] == pytest.approx(t[-1] - 0.9)
+    assert metrics.margin_recovery(t, margin, np.ones_like(whole), 0.1) == {
+        'margin_recovery_max_s': 0.0, 'contact_returns': 0}
+
+
 def test_odometry_drift_aligns_the_start_pose():
     s = np.linspace(0.0, 1.0, 11)
     gt = np.column_stack((2.0 + s * 0.0, 1.0 + s))          # heading +y from (2, 1)

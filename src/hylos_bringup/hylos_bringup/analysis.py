@@ -22,6 +22,8 @@ LEGS = ('fl', 'fr', 'rl', 'rr')
 JOINT_KINDS = ('alpha', 'beta', 'steer', 'wheel')
 POSTURE_NAMES = ('roll', 'pitch', 'z_g', 'e_fl', 'e_fr', 'e_rl', 'e_rr')
 GRAVITY = 9.81
+# Force-angle margin (deg) the stance must be back at after a wheel returns to the ground.
+RECOVERY_MARGIN_DEG = 10.0
 
 
 def _stamp(header) -> float:
@@ -317,6 +319,8 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
     norms = np.column_stack([columns[f'force_norm_{leg}'] for leg in LEGS])
     slips = np.column_stack([columns[f'slip_{leg}'] for leg in LEGS])
     contact = in_contact(columns, scenario)
+    start, end = float(t[0]), float(t[-1])
+    from_settle = [float(t[window][0]) if np.any(window) else end, end]
     summary = {
         'scenario': scenario.name,
         'terrain': scenario.terrain.kind,
@@ -335,6 +339,8 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
     }
     if stability is not None:
         summary['stability_margin_min_deg'] = float(np.degrees(np.nanmin(stability)))
+        summary.update(metrics.margin_recovery(t, stability, contact.all(axis=1),
+                                               math.radians(RECOVERY_MARGIN_DEG)))
     summary.update(metrics.load_spread(loads))
     summary.update(metrics.lift_off(t[window], norms[window], scenario.metrics.contact_force,
                                     contact_window(columns, scenario)))
@@ -352,11 +358,38 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
             position[odom_ok], columns['gt_yaw'][odom_ok],
             np.column_stack((columns['odom_x'], columns['odom_y']))[odom_ok],
             columns['odom_yaw'][odom_ok]))
+    summary['windows'] = _windows(summary, start, end, from_settle,
+                                  scenario.trajectory.start_time,
+                                  t[odom_ok] if np.count_nonzero(odom_ok) >= 2 else None)
     summary['real_time_factor'] = float(real_time_factor)
     summary['non_finite_messages'] = int(sum(checks['non_finite_messages'].values()))
     summary['non_finite_topics'] = sorted(checks['non_finite_messages'])
     summary['message_counts'] = checks['message_counts']
     return summary
+
+
+def _windows(summary: dict, start: float, end: float, from_settle: list, path_start: float,
+             odometry_t) -> dict:
+    """[t0, t1] (sim s) over which each figure of the summary is taken, by figure."""
+    whole = [start, end]
+    groups = {
+        'from_settle_time': (from_settle, ('roll_error_', 'pitch_error_', 'mean_loads_n',
+                                           'load_', 'lift_off_')),
+        'whole_run': (whole, ('roll_abs_', 'pitch_abs_', 'tipped_over', 'stability_margin_',
+                              'margin_recovery_', 'contact_returns', 'wheel_slip_')),
+        'from_trajectory_start': ([max(start, min(path_start, end)), end],
+                                  ('cross_track_',)),
+        'last_sample': ([end, end], ('final_',)),
+    }
+    if odometry_t is not None:
+        groups['odometry'] = ([float(odometry_t[0]), float(odometry_t[-1])],
+                              ('odometry_', 'distance_travelled_m'))
+    windows = {}
+    for span, prefixes in groups.values():
+        for key in summary:
+            if key.startswith(prefixes):
+                windows[key] = span
+    return windows
 
 
 def write_timeseries(columns: dict, path: str | Path) -> None:

@@ -175,3 +175,27 @@ def slope_pitch(eta: float, uphill_direction: float, yaw: np.ndarray) -> np.ndar
     """Pitch of a zero-roll platform whose x axis lies in the slope plane (ROS sign:
     nose-down positive, so climbing is negative): tan(pitch) = -tan(eta) cos(yaw - uphill)."""
     return -np.arctan(math.tan(eta) * np.cos(np.asarray(yaw, dtype=float) - uphill_direction))
+
+
+def contact_returns(t: np.ndarray, all_in_contact: np.ndarray) -> np.ndarray:
+    """Times (s) at which the stance is whole again: the first sample with every wheel in
+    contact after one or more without."""
+    t, whole = np.asarray(t, dtype=float), np.asarray(all_in_contact, dtype=bool)
+    back = np.flatnonzero(whole[1:] & ~whole[:-1]) + 1
+    return t[back]
+
+
+def margin_recovery(t: np.ndarray, margin: np.ndarray, all_in_contact: np.ndarray,
+                    threshold: float) -> dict:
+    """After each return of the whole stance (:func:`contact_returns`), the time until the
+    stability margin (rad) is back at or above ``threshold`` (rad) with every wheel in
+    contact; a margin that never recovers counts until the end of the series. The worst
+    over the run (0 without a return) and the number of returns."""
+    t, margin = np.asarray(t, dtype=float), np.asarray(margin, dtype=float)
+    whole = np.asarray(all_in_contact, dtype=bool)
+    recovered = whole & (np.nan_to_num(margin, nan=-math.inf) >= threshold)
+    times = []
+    for start in contact_returns(t, whole):
+        after = np.flatnonzero(recovered & (t >= start))
+        times.append(float((t[after[0]] if after.size else t[-1]) - start))
+    return {'margin_recovery_max_s': max(times, default=0.0), 'contact_returns': len(times)}
