@@ -1,6 +1,8 @@
 """State estimator: posture against the direct model, odometry, pi_dot, contact flags,
 stamp pairing and rejections (in-process, a fresh Context per test)."""
 
+import math
+
 import numpy as np
 import pytest
 import rclpy
@@ -73,6 +75,33 @@ def test_odometry_integrates_a_straight_and_a_turning_motion():
         out = core.update(k * 10 * MS, position, rates, 0.0, 0.0, np.array([0.0, 0.0, 0.2]))
     assert out.attitude[2] == pytest.approx(0.2, rel=1e-9)
     np.testing.assert_allclose(out.position, 0.0, atol=1e-9)
+
+
+def test_odometry_starts_at_the_initial_pose():
+    """odom begins at initial_pose (DESIGN.md section 3): driving forward at yaw 0.7 from
+    (1.0, -0.5) ends 0.2 m along that heading."""
+    core = StateEstimatorCore(GEOMETRY)
+    core.reset((1.0, -0.5, 0.7))
+    position, _ = joints(GEOMETRY.alpha_nominal, GEOMETRY.beta_nominal)
+    for k in range(201):
+        out = core.update(k * 10 * MS, position, forward(0.1), 0.0, 0.0, np.zeros(3))
+    np.testing.assert_allclose(out.position[:2], [1.0 + 0.2 * math.cos(0.7),
+                                                  -0.5 + 0.2 * math.sin(0.7)], atol=1e-3)
+    assert out.attitude[2] == pytest.approx(0.7)
+
+
+def test_node_starts_odom_at_its_initial_pose_parameter():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = StateEstimator(context=ctx, parameter_overrides=[
+            Parameter('initial_pose', value=[1.0, -0.5, 0.7])])
+        assert node.core.position.tolist() == [1.0, -0.5, 0.0] and node.core.yaw == 0.7
+        assert not node.set_parameters([Parameter('initial_pose', value=[1.0, 2.0])])[
+            0].successful
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
 
 
 def test_posture_rate_estimate_follows_a_leg_motion():
