@@ -13,6 +13,7 @@ state_estimator:
     posture_rate_time_constant: 0.03  # s, low-pass of the pi_dot estimate
     contact_force_threshold: 3.0      # N along the normal; below it a wheel is lifted
     max_step: 0.5                     # s; a longer stamp gap restarts pi_dot and odometry
+    initial_pose: [0.0, 0.0, 0.0]     # x, y (m), yaw (rad) of odom's start; runner: the start
     odom_frame: odom
     base_frame: base_link
     publish_tf: true                  # odom -> base_link on /tf (REP-105)
@@ -48,6 +49,13 @@ inverse_velocity_solver:
     contact_force_form: twist         # twist (d d^T, default) | per_wheel (the paper's)
     contact_force_time_constant: 0.057  # s, low-pass of f_n - f_0 (alpha = 0.15 at 100 Hz)
     max_normal_speed: 0.02            # m/s, clip of s_n
+    # A wheel whose load falls below this share of f_0 is lifted: its leg pushes it to the
+    # ground at lift_speed (model.control.lifted_wheel_correction), 0.3 m/s = L1 x the
+    # 1.5 rad/s leg rate limit, the fastest a nominal leg extends.
+    lift_load_fraction: 0.25
+    lift_speed: 0.3                   # m/s
+    lift_delay: 0.02                  # s below the share before a wheel counts as lifted
+    lift_acceleration: 2.0            # m/s^2, ramp of the lifted wheel's speed
     controller_commands: true         # also the ros2_control style */commands topics
 sim_bridge:
   # Node-specific entries win over `-p name:=value` (rcl applies `-p` as `/**`), so the

@@ -94,6 +94,37 @@ inverse_velocity_solver:
     description: clip (m/s) of the contact-force correction s_n
     validation:
       bounds<>: [0.0, 0.2]
+  lift_load_fraction:
+    type: double
+    default_value: 0.25
+    description: >-
+      share of its static load f_0 below which a wheel counts as lifted and its leg drives
+      it into the ground (model.control.lifted_wheels); 0: off
+    validation:
+      bounds<>: [0.0, 0.9]
+  lift_speed:
+    type: double
+    default_value: 0.3
+    description: >-
+      top speed (m/s) of a lifted wheel towards the ground (s_n of eq. 37), L1 x the leg
+      rate limit; the solver scales it with xi_dot to the joint rate limits
+    validation:
+      bounds<>: [0.0, 2.0]
+  lift_delay:
+    type: double
+    default_value: 0.02
+    description: >-
+      time (s) a wheel stays below lift_load_fraction before it counts as lifted (contact
+      chatter lasts a step)
+    validation:
+      bounds<>: [0.0, 1.0]
+  lift_acceleration:
+    type: double
+    default_value: 2.0
+    description: ramp (m/s^2) of a lifted wheel's speed towards the ground up to lift_speed
+    validation:
+      bounds<>: [0.0, 100.0]
+      gt<>: [0.0]
   controller_commands:
     type: bool
     default_value: true

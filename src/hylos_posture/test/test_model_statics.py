@@ -6,6 +6,8 @@ from hylos_description.geometry import load_default_geometry
 from hylos_posture.model.control import (
     RECTANGLE_TWIST,
     contact_force_correction,
+    lifted_wheel_correction,
+    lifted_wheels,
     posture_rate,
     reference_normal_forces,
     stance_twist_mode,
@@ -159,3 +161,28 @@ def test_contact_force_correction_of_the_twist_form_ignores_what_statics_fixes()
         contact_force_correction(f_0, f_0, np.full(4, 1e-3), twist=RECTANGLE_TWIST)
     with pytest.raises(ValueError, match='unit'):
         contact_force_correction(f_0, f_0, 1e-3, twist=2.0 * RECTANGLE_TWIST)
+
+
+def test_only_the_least_loaded_wheel_below_its_share_is_lifted():
+    f_0 = np.array([30.0, 28.0, 29.0, 31.0])
+    assert not lifted_wheels(f_0, f_0, 0.25).any()
+    # fl in the air, rr (across the diagonal of fr and rl) nearly unloaded as well.
+    np.testing.assert_array_equal(lifted_wheels([0.0, 58.0, 58.0, 2.0], f_0, 0.25),
+                                  [True, False, False, False])
+    np.testing.assert_array_equal(lifted_wheels([30.0, 28.0, 29.0, 7.0], f_0, 0.25),
+                                  [False, False, False, True])
+    assert not lifted_wheels([30.0, 28.0, 29.0, 8.0], f_0, 0.25).any()
+    # Both 0 N: the wheel that left first stays the lifted one.
+    both = [0.0, 0.0, 60.0, 60.0]
+    np.testing.assert_array_equal(lifted_wheels(both, f_0, 0.25, previous=[True, False,
+                                                                            False, False]),
+                                  [True, False, False, False])
+    np.testing.assert_array_equal(lifted_wheels(both, f_0, 0.25, previous=[False, True,
+                                                                            False, False]),
+                                  [False, True, False, False])
+    np.testing.assert_array_equal(lifted_wheel_correction([False, True, False, False], 0.3),
+                                  [0.0, -0.3, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        lifted_wheels(f_0, f_0, 1.0)
+    with pytest.raises(ValueError):
+        lifted_wheel_correction([True, False, False, False], -0.1)

@@ -166,6 +166,36 @@ def test_contact_force_correction_acts_on_the_twist_mode_only():
                              f_0 + diagonal).u == 0.0)
 
 
+def test_a_lifted_wheel_is_pushed_to_the_ground_once_confirmed():
+    """A wheel below lift_load_fraction of f_0 for lift_delay is driven into the ground
+    (eq. 37's intent) at a speed that ramps at lift_acceleration up to lift_speed; its
+    unloaded diagonal partner is left alone, and a single step of chatter does nothing."""
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain = 1e-3
+    core.lift_speed, core.lift_delay, core.lift_acceleration = 0.25, 0.02, 5.0
+    f_0, _ = core.reference_forces(nominal())
+    # fl in the air; rr, across the diagonal of fr and rl, nearly unloaded too.
+    forces = np.array([0.0, 2.0 * f_0[1], 2.0 * f_0[2], 0.1 * f_0[3]])
+
+    def normal_slip(stamp, loads):
+        command = core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), loads, stamp)
+        return slip_velocity(GEOMETRY, nominal(), np.zeros(6),
+                             joint_rates_from_u(command.u))[:, 2]
+
+    first = normal_slip(10 * MS, forces)
+    assert abs(first[0]) <= 1e-3 * 0.5 * 2.0 * f_0[0] + 1e-9    # the twist form only
+    normal_slip(20 * MS, forces)
+    confirmed = normal_slip(30 * MS, forces)
+    assert confirmed[0] == pytest.approx(-5.0 * 0.02, abs=1e-9)    # 20 ms since the lift
+    for stamp in (40, 50, 60, 70):
+        ramped = normal_slip(stamp * MS, forces)
+    assert ramped[0] == pytest.approx(-0.25, abs=1e-9)
+    np.testing.assert_allclose(confirmed[1:], 0.0, atol=1e-9)   # no twist form meanwhile
+    # Back on the ground: the twist form again, and a new lift waits lift_delay again.
+    assert abs(normal_slip(80 * MS, f_0)[0]) < 1e-9
+    assert abs(normal_slip(90 * MS, forces)[0]) < 0.05
+
+
 def test_force_error_is_low_passed_over_the_stamps_and_restarts():
     core = InverseVelocitySolverCore(GEOMETRY)
     core.force_time_constant = 0.03

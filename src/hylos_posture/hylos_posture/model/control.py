@@ -112,3 +112,50 @@ def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
     if np.any(gain < 0.0):
         raise ValueError('k_f must be non-negative')
     return gain * (f_n - f_0)
+
+
+def lifted_wheels(f_n, f_0, load_fraction: float, previous=None) -> np.ndarray:
+    """(4,) bool: the wheel that has left the ground or is leaving it, if any: one whose
+    normal load f_n is below ``load_fraction`` of its static share f_0 (eq. 15).
+
+    One wheel at most: with a wheel in the air the centre of mass sits near the diagonal of
+    the other three, so the wheel opposite it unloads too (both read 0 N) although it stands
+    on the ground; pushing that one down would tip the platform about the diagonal onto the
+    missing wheel. The wheel that left first is the one in the air: the ``previous``
+    answer is kept while its wheel stays below the share; otherwise the least loaded wheel
+    relative to its share is taken.
+    """
+    f_n, f_0 = _vector(f_n, 4, 'f_n'), _vector(f_0, 4, 'f_0')
+    if not 0.0 <= load_fraction < 1.0:
+        raise ValueError(f'load_fraction must be in [0, 1), got {load_fraction!r}')
+    share = np.maximum(f_0, 1e-9)
+    below = f_n < load_fraction * share
+    if previous is not None:
+        kept = np.asarray(previous, dtype=bool) & below
+        if kept.any():
+            return kept
+    lifted = np.zeros(4, dtype=bool)
+    least = int(np.argmin(f_n / share))
+    lifted[least] = below[least]
+    return lifted
+
+
+def lifted_wheel_correction(lifted, speed: float) -> np.ndarray:
+    """s_n (4,) of eq. 37 for the lifted wheels: -``speed`` (into the ground) on each.
+
+    Eq. 37's intent is that a wheel whose load falls short of f_0 is pushed towards the
+    ground by its leg. A wheel in the air has no load left to be proportional to: the
+    linear law K_f (f_n - f_0), with K_f small enough for the twist loop on the ground
+    (K_f c < 1, docs/nodes.md), drives a 0.12 m drop at 7e-4 m/s per N x 29 N = 2 cm/s,
+    6 s, while the platform tips onto the diagonal of the other three. So a lifted wheel
+    is driven at ``speed`` (the solver scales the whole xi_dot and s_n to the joint rate
+    limits) until its load is back above the threshold, where the twist form takes over:
+    a switch, not a gain, because the contact answers a leg velocity within one step (a
+    proportional band narrow enough to be useful would have a loop gain of hundreds).
+    """
+    lifted = np.asarray(lifted, dtype=bool)
+    if lifted.shape != (4,):
+        raise ValueError(f'lifted must have shape (4,), got {lifted.shape}')
+    if not (np.isfinite(speed) and speed >= 0.0):
+        raise ValueError(f'speed must be finite and non-negative, got {speed!r}')
+    return np.where(lifted, -float(speed), 0.0)

@@ -54,6 +54,8 @@ from std_msgs.msg import Float64MultiArray
 
 from hylos_posture.model.control import (
     contact_force_correction,
+    lifted_wheel_correction,
+    lifted_wheels,
     reference_normal_forces,
     stance_twist_mode,
 )
@@ -107,9 +109,14 @@ class InverseVelocitySolverCore:
         self.contact_force_gain = 0.0
         self.contact_force_form = 'twist'
         self.max_normal_speed = 0.02
+        self.lift_load_fraction = 0.25
+        self.lift_speed = 0.3
+        self.lift_delay = 0.02
+        self.lift_acceleration = 2.0
         self.force_time_constant = 0.0
         self._f0_cache = None
         self._force_error = None    # (stamp ns, low-passed f_n - f_0)
+        self._lifted_since = np.full(4, -1, dtype=np.int64)   # stamp ns, -1: on the ground
 
     def filtered_force_error(self, stamp: int | None, error: np.ndarray) -> np.ndarray:
         """f_n - f_0 low-passed with ``force_time_constant`` over the stamps (one update
@@ -129,6 +136,24 @@ class InverseVelocitySolverCore:
 
     def reset_force_filter(self) -> None:
         self._force_error = None
+        self._lifted_since = np.full(4, -1, dtype=np.int64)
+
+    def confirmed_lifts(self, stamp: int | None, lifted: np.ndarray
+                        ) -> tuple[np.ndarray, float]:
+        """The wheels lifted (on the unfiltered load) at every stamp for ``lift_delay``, and
+        the time (s) since the first of those stamps. A lone step of contact chatter must
+        not send a leg down, and a leg that starts at once at lift_speed kicks a wheel
+        still rolling over an edge into it (the kick tips the platform about the diagonal
+        of the others), so the speed ramps up at lift_acceleration. None: no delay, full
+        speed."""
+        if stamp is None or self.lift_delay <= 0.0:
+            return lifted, float('inf')
+        since = self._lifted_since
+        since[~lifted] = -1
+        since[lifted & (since < 0)] = stamp
+        elapsed = (stamp - since) * 1e-9
+        confirmed = lifted & (elapsed >= self.lift_delay - 1e-9)
+        return confirmed, float(np.max(elapsed[confirmed], initial=0.0))
 
     def reference_forces(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
         """(f_0, d): f_0 of eq. 37 (model.reference_normal_forces) and the twist mode
@@ -157,11 +182,21 @@ class InverseVelocitySolverCore:
         s_n = None
         if self.contact_force_gain > 0.0 and normal_forces is not None:
             f_0, twist = self.reference_forces(configuration)
-            error = self.filtered_force_error(stamp, np.asarray(normal_forces, float) - f_0)
+            f_n = np.asarray(normal_forces, float)
+            error = self.filtered_force_error(stamp, f_n - f_0)
             s_n = np.clip(contact_force_correction(
                 error, np.zeros(4), self.contact_force_gain,
                 twist=twist if self.contact_force_form == 'twist' else None),
                 -self.max_normal_speed, self.max_normal_speed)
+            if self.lift_load_fraction > 0.0:
+                lifted, airborne = self.confirmed_lifts(stamp, lifted_wheels(
+                    f_n, f_0, self.lift_load_fraction, previous=self._lifted_since >= 0))
+                if lifted.any():
+                    # On three wheels the loads are statically determinate: the twist
+                    # error is the missing wheel itself, and the twist form would push its
+                    # unloaded diagonal partner down, tipping the platform onto it.
+                    s_n = lifted_wheel_correction(lifted, min(
+                        self.lift_speed, self.lift_acceleration * airborne))
         else:
             self.reset_force_filter()
         kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
@@ -327,6 +362,10 @@ class InverseVelocitySolver(SuiteNode):
         core.contact_force_form = str(values['contact_force_form'])
         core.force_time_constant = float(values['contact_force_time_constant'])
         core.max_normal_speed = float(values['max_normal_speed'])
+        core.lift_load_fraction = float(values['lift_load_fraction'])
+        core.lift_speed = float(values['lift_speed'])
+        core.lift_delay = float(values['lift_delay'])
+        core.lift_acceleration = float(values['lift_acceleration'])
         self.cmd_vel_sync.timeout = int(float(values['cmd_vel_timeout']) * 1e9)
         self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
         self._sensor_timeout = int(float(values['sensor_timeout']) * 1e9)

@@ -1,0 +1,114 @@
+"""Closed loop off the paper's scenarios (issue 8 items 2, 3, 6), on ground truth: drops and
+steps under one track, a start away from the origin, a settled start. The bridge and the
+four nodes run in their own processes, started by run_scenario as a user runs it.
+
+The lifted-wheel bound is the robot's own: a wheel that loses the ground may stay unloaded
+for the time its leg needs to extend by the step height at hylos.yaml's joint rate limit,
+plus 0.15 s. The fastest extension of a nominal leg (link 1 level, link 2 vertical) keeps
+link 2 vertical and turns link 1 by asin(h / L1), both joints at the rate limit:
+t = asin(h / L1) / leg_rate (0.429 s for 0.12 m, 0.100 s for 0.03 m).
+"""
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+from hylos_bringup.analysis import read_timeseries
+from hylos_description.geometry import load_default_geometry
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
+GEOMETRY = load_default_geometry()
+# Every figure is asserted with this share of its bound at most (issue 8 item 5).
+MARGIN = 0.75
+
+pytestmark = pytest.mark.closed_loop
+
+
+def extension_time(height: float) -> float:
+    """s: the fastest extension of a nominal leg by ``height`` (module docstring)."""
+    return math.asin(abs(height) / GEOMETRY.l1) / GEOMETRY.leg_rate
+
+
+def run_summary(scenario: str, out: Path, *options) -> dict:
+    result = subprocess.run(
+        [str(RUNNER), str(scenario), '--quiet', '--output', str(out), *map(str, options)],
+        capture_output=True, text=True, timeout=280, stdin=subprocess.DEVNULL)
+    assert result.returncode == 0, result.stderr + result.stdout
+    folder = sorted((out / Path(scenario).stem).iterdir())[-1]
+    summary = json.loads((folder / 'summary.json').read_text())
+    assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
+    return summary
+
+
+def test_extension_time_is_the_leg_at_its_rate_limit():
+    assert extension_time(0.12) == pytest.approx(0.429, abs=1e-3)
+    assert extension_time(-0.03) == pytest.approx(0.100, abs=1e-3)
+
+
+# step_down is not there yet: the wheel that drops leaves its diagonal partner unloaded
+# too (the centre of mass on the diagonal of the other three), and the platform falls
+# about that diagonal like an inverted pendulum (time constant sqrt(h / g), about 0.17 s)
+# while the leg extends; measured |roll| 4.04 deg (bound 3), unloaded 0.62 s (bound 0.58).
+STEP_DOWN_OPEN = pytest.mark.xfail(strict=True, reason='issue 8 item 2: step_down |roll| '
+                                   '4.04 deg, unloaded 0.62 s: over the bounds')
+
+
+@pytest.mark.parametrize('scenario, height', [
+    pytest.param('step_down', 0.12, marks=STEP_DOWN_OPEN), ('step_up', 0.03)])
+def test_a_lifted_wheel_is_pushed_back_before_the_platform_tilts(tmp_path, scenario, height):
+    s = run_summary(scenario, tmp_path)
+    assert s['duration_s'] >= 10.0           # both left wheels crossed the edge
+    print(f"\n{scenario}: |roll| {s['roll_abs_max_deg']:.2f} deg, |pitch| "
+          f"{s['pitch_abs_max_deg']:.2f} deg, unloaded {s['lift_off_max_s']:.2f} s "
+          f"(limit {extension_time(height):.3f} + 0.15 s), margin min "
+          f"{s['stability_margin_min_deg']:.2f} deg, recovery {s['margin_recovery_max_s']:.2f}"
+          f" s over {s['contact_returns']} returns")
+    assert not s['tipped_over']
+    assert s['roll_abs_max_deg'] <= MARGIN * 3.0, s['roll_abs_max_deg']
+    assert s['pitch_abs_max_deg'] <= MARGIN * 3.0, s['pitch_abs_max_deg']
+    assert s['lift_off_max_s'] <= MARGIN * (extension_time(height) + 0.15), s[
+        'lift_off_longest_s']
+    assert s['margin_recovery_max_s'] <= MARGIN * 0.5, s['margin_recovery_max_s']
+
+
+@pytest.fixture(scope='module')
+def start_away(tmp_path_factory):
+    """One run of `asymmetric` from (1.0, -0.5, 0.7 rad) along a straight 0.8 m path drawn
+    from there: (summary, time series)."""
+    root = tmp_path_factory.mktemp('start_away')
+    document = {
+        'duration': 10.5, 'seed': 1, 'terrain': {'type': 'asymmetric'},
+        'start': {'x': 1.0, 'y': -0.5, 'yaw': 0.7},
+        'trajectory': {'shape': 'straight', 'length': 0.8, 'speed': 0.1,
+                       'controller': 'closed_loop'},
+        'posture': {'mode': 'nominal'}}
+    path = root / 'asymmetric_start.yaml'
+    path.write_text(yaml.safe_dump(document))
+    summary = run_summary(path, root / 'results')
+    folder = sorted((root / 'results' / 'asymmetric_start').iterdir())[-1]
+    return summary, read_timeseries(folder / 'timeseries.csv')
+
+
+def test_odom_starts_at_the_start_pose_and_follows_the_terrain_path(start_away):
+    """odom starts at the start pose (initial_pose), so the path, in terrain coordinates,
+    is an odom path: odom runs along it to its end (with odom at the origin it ended
+    1.2 m off)."""
+    s, c = start_away
+    assert (c['odom_x'][0], c['odom_y'][0], c['odom_yaw'][0]) == pytest.approx(
+        (1.0, -0.5, 0.7), abs=1e-3)
+    odom_end = math.hypot(c['odom_x'][-1] - c['ref_x'][-1], c['odom_y'][-1] - c['ref_y'][-1])
+    assert odom_end <= MARGIN * 0.05, odom_end
+    assert s['distance_travelled_m'] >= 0.7
+    assert not s['tipped_over']
+
+
+@pytest.mark.xfail(strict=True, reason='issue 8 item 3: the rover ends 11.6 cm from the '
+                   "path's end: the kinematic odometry drifts 11.3 cm as the wheels slip "
+                   "down the terrain's side edge, crossed obliquely")
+def test_a_start_away_from_the_origin_ends_at_the_paths_end(start_away):
+    s, _ = start_away
+    assert s['final_position_error_m'] <= MARGIN * 0.05, s['final_position_error_m']
