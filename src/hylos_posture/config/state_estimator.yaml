@@ -44,7 +44,7 @@ state_estimator:
       odometry there
     validation:
       fixed_size<>: [3]
-      element_bounds<>: [-1.0e6, 1.0e6]
+      element_bounds<>: [-1000000.0, 1000000.0]
   odom_frame:
     type: string
     default_value: odom
