@@ -52,7 +52,7 @@ inverse_velocity_solver:
     # A wheel whose load falls below this share of f_0 is lifted: its leg pushes it to the
     # ground at lift_speed (model.control.lifted_wheel_correction), 0.3 m/s = L1 x the
     # 1.5 rad/s leg rate limit, the fastest a nominal leg extends.
-    lift_load_fraction: 0.25
+    lift_load_fraction: 0.0           # off; step_down and step_up set 0.25
     lift_speed: 0.3                   # m/s
     lift_delay: 0.02                  # s below the share before a wheel counts as lifted
     lift_acceleration: 2.0            # m/s^2, ramp of the lifted wheel's speed

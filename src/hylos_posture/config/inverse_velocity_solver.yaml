@@ -96,10 +96,11 @@ inverse_velocity_solver:
       bounds<>: [0.0, 0.2]
   lift_load_fraction:
     type: double
-    default_value: 0.25
+    default_value: 0.0
     description: >-
       share of its static load f_0 below which a wheel counts as lifted and its leg drives
-      it into the ground (model.control.lifted_wheels); 0: off
+      it into the ground (model.control.lifted_wheels); 0: off (the default until it is
+      proven on every scenario; step_down and step_up set 0.25)
     validation:
       bounds<>: [0.0, 0.9]
   lift_speed:

@@ -172,6 +172,7 @@ def test_a_lifted_wheel_is_pushed_to_the_ground_once_confirmed():
     unloaded diagonal partner is left alone, and a single step of chatter does nothing."""
     core = InverseVelocitySolverCore(GEOMETRY)
     core.contact_force_gain = 1e-3
+    core.lift_load_fraction = 0.25
     core.lift_speed, core.lift_delay, core.lift_acceleration = 0.25, 0.02, 5.0
     f_0, _ = core.reference_forces(nominal())
     # fl in the air; rr, across the diagonal of fr and rl, nearly unloaded too.

@@ -21,3 +21,6 @@ trajectory:
   controller: closed_loop
 posture:
   mode: nominal
+parameters:
+  inverse_velocity_solver:
+    lift_load_fraction: 0.25    # the lifted-wheel response (off by default)

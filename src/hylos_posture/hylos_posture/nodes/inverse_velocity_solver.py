@@ -109,7 +109,7 @@ class InverseVelocitySolverCore:
         self.contact_force_gain = 0.0
         self.contact_force_form = 'twist'
         self.max_normal_speed = 0.02
-        self.lift_load_fraction = 0.25
+        self.lift_load_fraction = 0.0
         self.lift_speed = 0.3
         self.lift_delay = 0.02
         self.lift_acceleration = 2.0
