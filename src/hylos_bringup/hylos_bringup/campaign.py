@@ -138,8 +138,10 @@ def _run_pool(pending: list[dict], runs_root: Path, workers: int, plots: bool, o
         for row in pool.imap_unordered(_pool_execute, jobs):
             on_row(row)
         pool.close()
+    except BaseException:
+        pool.terminate()   # SIGTERM: a ROS run stops its node processes first
+        raise
     finally:
-        pool.terminate()
         pool.join()
 
 

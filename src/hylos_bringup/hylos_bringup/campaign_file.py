@@ -28,7 +28,7 @@ from hylos_bringup.scenario import (
 
 TRANSPORTS = ('inprocess', 'ros')
 AXES = ('families', 'levels', 'seeds', 'speeds', 'posture_modes', 'trajectory_controllers')
-SETTLE = 2.0          # s simulated after the planned motion ends, to judge the stop
+SETTLE = 1.0          # s simulated after the planned motion ends, to judge the stop
 _KEYS = {'description', *AXES, 'path_length', 'duration', 'transport', 'success',
          'parameters'}
 

@@ -75,7 +75,7 @@ def rough_heights(x, y, level, rng, length):
 
 
 def steps_parameters(level: float) -> dict:
-    return {'up_height': 0.03 * level, 'down_height': 0.10 * level, 'count': 2,
+    return {'up_height': 0.03 * level, 'down_height': 0.08 * level, 'count': 2,
             'spacing': 0.9}
 
 
@@ -97,7 +97,7 @@ def steps_heights(x, y, level, rng, length):
 
 
 def potholes_parameters(level: float) -> dict:
-    return {'depth': 0.06 * level, 'diameter': 0.12 + 0.18 * level,
+    return {'depth': 0.05 * level, 'diameter': 0.10 + 0.10 * level,
             'density': 0.5 + 1.5 * level}
 
 
@@ -118,7 +118,7 @@ def potholes_heights(x, y, level, rng, length):
 
 
 def ridges_parameters(level: float) -> dict:
-    return {'height': 0.12 * level, 'length': 1.0, 'spacing': 1.4}
+    return {'height': 0.10 * level, 'length': 1.0, 'spacing': 1.4}
 
 
 def ridges_heights(x, y, level, rng, length):
