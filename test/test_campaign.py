@@ -54,6 +54,7 @@ def _check_report(folder: Path, runs: int, cells: int) -> list[dict]:
     return table
 
 
+@pytest.mark.timeout(900)
 def test_four_runs_in_process_on_the_local_pool(tmp_path):
     path = _file(tmp_path, 'four')
     result = _run(path, '--workers', '2', '--output', tmp_path / 'out')
@@ -67,6 +68,7 @@ def test_four_runs_in_process_on_the_local_pool(tmp_path):
                if r['level'] == 0.0)
 
 
+@pytest.mark.timeout(900)
 def test_an_interrupted_campaign_runs_only_what_is_missing(tmp_path):
     path = _file(tmp_path, 'resume', families=['potholes'], levels=[0.0, 0.5, 1.0])
     runs_root = tmp_path / 'out' / 'resume' / 'runs'
@@ -95,6 +97,7 @@ def test_an_interrupted_campaign_runs_only_what_is_missing(tmp_path):
     assert '3 runs, 3 done already, 0 to run' in again.stderr
 
 
+@pytest.mark.timeout(900)
 def test_ray_local_mode_in_a_network_namespace(tmp_path):
     """Ray binds to the machine's address unless it has none: it runs only inside a fresh
     network namespace with the loopback up (CI runs as root)."""

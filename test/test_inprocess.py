@@ -16,6 +16,7 @@ TRANSPORT_FIELDS = {'real_time_factor', 'message_counts', 'non_finite_messages',
 
 
 @pytest.mark.closed_loop
+@pytest.mark.timeout(900)
 @pytest.mark.parametrize('name, duration', [('asymmetric', 4.0), ('slope_45', 5.5),
                                             ('rough', 3.0)])
 def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration):
