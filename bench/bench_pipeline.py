@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from hylos_common.node import LeanExecutor
+from hylos_common.node import SuiteExecutor
 from hylos_testing.harness import ProbeRig, spin_until
 
 SETUPS = {
@@ -29,9 +29,8 @@ SETUPS = {
 
 def measure(executables, cycles: int, rate: float, log_dir: Path) -> np.ndarray:
     """Latencies (s) of ``cycles`` lock-step cycles after a warm-up."""
-    # The probe receives with the suite's own executor: rclpy's would add its wake-up cost
-    # (about 0.1 ms) to every figure.
-    with ProbeRig(executables, log_dir, record=False, executor_factory=LeanExecutor) as rig:
+    # The probe receives with the suite's own executor, as the nodes do.
+    with ProbeRig(executables, log_dir, record=False, executor_factory=SuiteExecutor) as rig:
         if not rig.wait_for_graph(
                 subscribers={'joint_states': 2, 'imu': 1, 'contact_forces/rr': 2,
                              'posture': 2, 'posture_rate': 1, 'contact_plane': 2},

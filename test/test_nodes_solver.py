@@ -155,13 +155,14 @@ def test_bad_input_is_rejected_in_diagnostics_and_never_gives_nan(rig):
         assert np.all(np.isfinite(u)) and np.all(np.isfinite(gamma))
 
 
-def test_shutdown_publishes_a_zero_command(tmp_path):
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_shutdown_publishes_a_zero_command(tmp_path, signum):
     with ProbeRig(['inverse_velocity_solver'], tmp_path) as rig:
         ready(rig)
         received = []
         rig.probe.on_command = received.append
         process = rig.processes[0]
-        process.popen.send_signal(signal.SIGINT)
+        process.popen.send_signal(signum)
         deadline = time.monotonic() + 10.0
         assert spin_until(rig.executor, lambda: received, 10.0), rig.log_tails()
         u, *_ = command_arrays(received[-1])

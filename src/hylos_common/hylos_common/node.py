@@ -5,19 +5,20 @@ import signal
 import sys
 from collections import deque
 from collections.abc import Callable
-from contextlib import ExitStack
 
 import rclpy
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.exceptions import InvalidHandle
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.executors import (
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from rclpy.subscription import Subscription
 
 from hylos_common.cli import print_usage, wants_help
 
@@ -29,7 +30,7 @@ class SuiteNode(Node):
     (incompatible QoS / type warnings) and it has no type-description service: each such
     entity is re-added to the executor's wait set on every wake-up, which costs more than
     our callbacks. :meth:`defer` runs work that nobody downstream waits for (odometry) when
-    the :class:`LeanExecutor` has nothing else to do.
+    the :class:`SuiteExecutor` has nothing else to do.
     """
 
     def __init__(self, node_name: str, **kwargs):
@@ -65,7 +66,7 @@ class SuiteNode(Node):
 
     def defer(self, job: Callable[[], None]) -> None:
         """Run ``job`` once the executor is idle (at once under any other executor)."""
-        if isinstance(self.executor, LeanExecutor):
+        if isinstance(self.executor, SuiteExecutor):
             self._deferred.append(job)
         else:
             job()
@@ -80,133 +81,46 @@ class SuiteNode(Node):
             self._deferred.popleft()()
 
 
-class LeanExecutor(SingleThreadedExecutor):
-    """A single-threaded executor with less work per message than rclpy's.
-
-    rclpy's executors rebuild the wait set from every entity (entering each handle) on each
-    wake-up, wrap every callback in a Task and coroutine, and trigger their own guard
-    condition twice per callback, which costs an extra empty wake-up: with the suite's
-    small callbacks that overhead was most of the pipeline latency. This executor keeps one
-    wait set (rebuilt only when the entities change), calls subscription, timer, service and
-    client callbacks directly, and runs the nodes' deferred work (:meth:`SuiteNode.defer`)
-    only when a zero-time wait finds nothing ready, so that with the four nodes in one
-    process the whole control chain runs before the odometry. Nodes with waitables (actions,
-    QoS event handlers) fall back to rclpy's SingleThreadedExecutor behaviour.
+class SuiteExecutor(SingleThreadedExecutor):
+    """rclpy's SingleThreadedExecutor whose :meth:`spin` runs the nodes' deferred work
+    (:meth:`SuiteNode.defer`) when a short wait finds nothing ready, so that with the four
+    nodes in one process the whole control chain runs before the odometry. Public rclpy API
+    only (``wait_for_ready_callbacks``): every entity (guard conditions, waitables,
+    callback groups, coroutines) is served as rclpy serves it.
     """
 
-    # The blocking wait wakes up this often so that SIGINT is seen without a message.
+    # The blocking wait wakes up this often so that a stop request (SIGINT) is seen
+    # without a message: Python runs signal handlers only between rclpy's C calls.
     WAKE_PERIOD = 0.1
-
-    def __init__(self, *, context=None):
-        super().__init__(context=context)
-        self._wait_key = None
-        self._wait_set = None
+    # Deferred work runs once nothing has come for this long (s): a message published by a
+    # callback of this process reaches our own wait set through DDS, not at once.
+    IDLE_GRACE = 0.001
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Spin until shut down, or until ``until()`` (checked at least every
         WAKE_PERIOD)."""
-        while self._context.ok() and not self._is_shutdown and not (until and until()):
+        while self.context.ok() and not (until and until()):
             idle = [node for node in self.get_nodes()
                     if getattr(node, 'has_deferred_work', False)]
-            if not self.spin_round(0.0 if idle else self.WAKE_PERIOD) and idle:
+            try:
+                handler, _, _ = self.wait_for_ready_callbacks(
+                    timeout_sec=self.IDLE_GRACE if idle else self.WAKE_PERIOD)
+            except TimeoutException:
                 for node in idle:
                     node.run_deferred()
-
-    def spin_once(self, timeout_sec: float | None = None) -> None:
-        self.spin_round(timeout_sec)
-
-    def spin_round(self, timeout_sec: float | None) -> bool:
-        """Wait once (``timeout_sec``; None blocks) and run everything ready; True if any
-        callback ran."""
-        nodes = self.get_nodes()
-        if any(True for node in nodes for _ in node.waitables):
-            super().spin_once(timeout_sec)
-            return True
-        with ExitStack() as held:
-            # shutdown() may destroy the executor's guard conditions from another thread:
-            # hold them (and the context) for the wait, as rclpy does. Node entities must,
-            # as with any executor, not be destroyed while the executor spins.
-            try:
-                held.enter_context(self._context.handle)
-                held.enter_context(self._guard.handle)
-                held.enter_context(self._sigint_gc.handle)
-            except (AttributeError, InvalidHandle):
-                return False   # shut down
-            return self._round(nodes, timeout_sec)
-
-    def _round(self, nodes, timeout_sec: float | None) -> bool:
-        subscriptions = [e for node in nodes for e in node.subscriptions]
-        timers = [e for node in nodes for e in node.timers]
-        clients = [e for node in nodes for e in node.clients]
-        services = [e for node in nodes for e in node.services]
-        guards = [e for node in nodes for e in node.guards] + [self._guard, self._sigint_gc]
-        key = tuple(map(len, (subscriptions, timers, clients, services, guards)))
-        if key != self._wait_key:
-            self._wait_set = _rclpy.WaitSet(key[0], key[4], key[1], key[2], key[3], 0,
-                                            self._context.handle)
-            self._wait_key = key
-        wait_set = self._wait_set
-        wait_set.clear_entities()
-        for entity in subscriptions:
-            wait_set.add_subscription(entity.handle)
-        for entity in timers:
-            wait_set.add_timer(entity.handle)
-        for entity in clients:
-            wait_set.add_client(entity.handle)
-        for entity in services:
-            wait_set.add_service(entity.handle)
-        for entity in guards:
-            wait_set.add_guard_condition(entity.handle)
-        wait_set.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
-        if self._is_shutdown:
-            return False
-        if not self._context.ok():
-            raise ExternalShutdownException()
-        worked = False
-        ready = wait_set.get_ready_entities('timer')
-        for timer in timers:
-            if timer.handle.pointer in ready and timer.handle.is_timer_ready():
-                timer.handle.call_timer()
-                timer.callback()
-                worked = True
-        ready = wait_set.get_ready_entities('subscription')
-        for sub in subscriptions:
-            if sub.handle.pointer in ready:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is not None:
-                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
-                        sub.callback(taken[0])
-                    else:
-                        sub.callback(*taken)
-                    worked = True
-        ready = wait_set.get_ready_entities('service')
-        for service in services:
-            if service.handle.pointer in ready:
-                request, header = service.handle.service_take_request(service.srv_type.Request)
-                if header is not None:
-                    service.send_response(
-                        service.callback(request, service.srv_type.Response()), header)
-                    worked = True
-        ready = wait_set.get_ready_entities('client')
-        for client in clients:
-            if client.handle.pointer in ready:
-                header, response = client.handle.take_response(client.srv_type.Response)
-                if header is not None:
-                    try:
-                        future = client.get_pending_request(header.request_id.sequence_number)
-                    except KeyError:
-                        continue  # cancelled
-                    future._set_executor(self)
-                    future.set_result(response)
-                    worked = True
-        return worked
+                continue
+            except ShutdownException:
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
 
 
-def make_executor(context=None):
-    """A :class:`LeanExecutor`. rclpy's experimental EventsExecutor dispatches messages
-    even faster, but in this rclpy it neither serves the parameter services (run-time mode
-    and gain changes) nor lets SIGINT through, so it is not used."""
-    return LeanExecutor(context=context)
+def make_executor(context=None) -> SuiteExecutor:
+    """A :class:`SuiteExecutor`. rclpy's experimental EventsExecutor dispatches messages
+    faster, but in this rclpy it neither serves the parameter services (run-time mode and
+    gain changes) nor lets SIGINT through, so it is not used."""
+    return SuiteExecutor(context=context)
 
 
 class _StopRequest:

@@ -1,5 +1,5 @@
 """Shared node machinery: stamp buffers, joint look-up, parameter tables, and the
-LeanExecutor (direct callbacks, parameter services, timers, deferred work when idle)."""
+SuiteExecutor (parameter services, timers, deferred work when idle, stop request)."""
 
 import threading
 import time
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import rclpy
 from hylos_common.messages import QOS, JointIndex
-from hylos_common.node import LeanExecutor, SuiteNode
+from hylos_common.node import SuiteExecutor, SuiteNode
 from hylos_common.parameter_spec import ParameterField, ParameterSpec
 from hylos_common.parameters import ParameterTable
 from hylos_common.stamp_join import StampedBuffer
@@ -96,7 +96,7 @@ def test_lean_executor_runs_deferred_work_after_the_chain_and_serves_parameters(
     second.create_subscription(Empty, 'c', lambda _: order.append('c'), QOS)
     ticks = []
     first.create_timer(0.01, lambda: ticks.append(1))
-    executor = LeanExecutor(context=context)
+    executor = SuiteExecutor(context=context)
     executor.add_node(first)
     executor.add_node(second)
     thread = threading.Thread(target=executor.spin, daemon=True)
