@@ -13,6 +13,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from hylos_description.rotations import rpy_from_quaternion
 
 from hylos_bringup import metrics
 from hylos_bringup.bag import read_bag
@@ -31,12 +32,8 @@ def _stamp(header) -> float:
 
 
 def _rpy(q) -> tuple[float, float, float]:
-    """Roll, pitch, yaw of a quaternion for R = Rz(yaw) Ry(pitch) Rx(roll) (eq. 3)."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
+    """Roll, pitch, yaw of a geometry_msgs Quaternion (hylos_description.rotations)."""
+    return tuple(float(a) for a in rpy_from_quaternion(np.array([q.x, q.y, q.z, q.w])))
 
 
 def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '') -> list[str]:

@@ -26,7 +26,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from hylos_common.messages import float_array
+from hylos_common.messages import float_array, stamp_ns
 from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameter_spec import ParameterField, load_spec
 from hylos_common.parameters import ParameterTable, declare_geometry
@@ -85,10 +85,6 @@ def _check_rates(values: dict) -> list[str]:
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         return [f'physics_rate {physics} must be a whole multiple of control_rate {control}']
     return []
-
-
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * NANO + stamp.nanosec
 
 
 def parse_command(msg: JointState) -> tuple[np.ndarray | None, np.ndarray | None, str]:
@@ -399,7 +395,7 @@ class SimBridge(SuiteNode):
             self._publish_diagnostics()
 
     def _on_command(self, msg: JointState) -> None:
-        stamp = _stamp_ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         current = self.stamp_ns
         if self.mode == 'lockstep':
             if stamp == current - self.period_ns and self.k > 0:
