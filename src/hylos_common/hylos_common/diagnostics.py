@@ -6,7 +6,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from hylos_common.messages import QOS
+from hylos_common.messages import QOS, set_stamp
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)
@@ -17,11 +17,13 @@ class Diagnostics:
     use_sim_time is set), plus throttled log lines for rejected input (docs/design.md, Safety).
     """
 
-    def __init__(self, node, hardware_id: str = 'hylos', period: float = 1.0,
-                 log_period: float = 2.0):
+    def __init__(self, node, hardware_id: str = 'hylos', period: float | None = 1.0,
+                 log_period: float = 2.0, name: str | None = None):
+        """``period`` (s of node clock) drives the reports; with None the owner calls
+        :meth:`publish` with its own stamps (the sim bridge, which is the clock)."""
         self._node = node
         self._publisher = node.create_publisher(DiagnosticArray, 'diagnostics', QOS)
-        self._name = f'{node.get_name()}'
+        self._name = name or node.get_name()
         self._hardware_id = hardware_id
         self._log_period = log_period
         self._last_log = {}
@@ -31,18 +33,21 @@ class Diagnostics:
         self._conditions = {}
         self.events = {}            # key -> (count since start, count in this period, last)
         self.values = {}
-        self._timer = node.create_timer(period, self.publish)
+        self._timer = None if period is None else node.create_timer(period, self.publish)
+
+    def warn(self, kind: str, text: str) -> None:
+        """A WARN log line, at most once per log period per ``kind``."""
+        now = time.monotonic()
+        if now - self._last_log.get(kind, -math.inf) >= self._log_period:
+            self._last_log[kind] = now
+            self._node.get_logger().warning(text)
 
     def reject(self, reason: str, detail: str = '') -> None:
         """Count a rejected message; log at most once per log period per reason."""
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
         self._window_rejections += 1
         self.last_rejection = f'{reason}: {detail}' if detail else reason
-        now = time.monotonic()
-        if now - self._last_log.get(reason, -math.inf) >= self._log_period:
-            self._last_log[reason] = now
-            self._node.get_logger().warning(
-                f'rejected ({self.rejected[reason]} so far) {self.last_rejection}')
+        self.warn(reason, f'rejected ({self.rejected[reason]} so far) {self.last_rejection}')
 
     def event(self, key: str, detail: str = '') -> None:
         """Count a fault that was handled (a failed solve, a clipped command, an odometry
@@ -50,10 +55,7 @@ class Diagnostics:
         period in the values, so that none is lost between two reports."""
         total, window, _ = self.events.get(key, (0, 0, ''))
         self.events[key] = (total + 1, window + 1, detail)
-        now = time.monotonic()
-        if now - self._last_log.get(key, -math.inf) >= self._log_period:
-            self._last_log[key] = now
-            self._node.get_logger().warning(f'{key} ({total + 1} so far): {detail}')
+        self.warn(key, f'{key} ({total + 1} so far): {detail}')
 
     def condition(self, key: str, level: int | None, message: str = '') -> None:
         """Set (level, message) of a named condition, or clear it with level None."""
@@ -86,9 +88,18 @@ class Diagnostics:
         status.values = values
         return status
 
-    def publish(self) -> None:
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    def publish(self, stamp: int | None = None) -> None:
+        """Report now, stamped ``stamp`` (ns) or the node clock's now; the period's
+        rejection and event counts start again."""
         msg = DiagnosticArray()
-        msg.header.stamp = self._node.get_clock().now().to_msg()
+        if stamp is None:
+            msg.header.stamp = self._node.get_clock().now().to_msg()
+        else:
+            set_stamp(msg.header.stamp, stamp)
         msg.status = [self.status()]
         self._publisher.publish(msg)
         self._window_rejections = 0

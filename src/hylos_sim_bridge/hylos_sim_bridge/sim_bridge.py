@@ -24,8 +24,8 @@ import math
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
+from hylos_common.diagnostics import ERROR, WARN, Diagnostics
 from hylos_common.messages import float_array, stamp_ns
 from hylos_common.node import SuiteNode, run_nodes
 from hylos_common.parameter_spec import ParameterField, load_spec
@@ -156,7 +156,9 @@ class SimBridge(SuiteNode):
                            for leg in LEGS]
         self.pub_odom = self.create_publisher(Odometry, 'ground_truth/odom', qos)
         self.pub_slip = self.create_publisher(JointState, 'ground_truth/wheel_slip', qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos)
+        self.diagnostics = Diagnostics(self, hardware_id='hylos_sim', period=None,
+                                       log_period=LOG_THROTTLE,
+                                       name='sim_bridge: simulated Hylos')
         self.pub_description = self.create_publisher(String, 'robot_description', latched)
         urdf = robot_urdf(self.geometry)
         self.pub_description.publish(String(data=urdf))
@@ -167,13 +169,9 @@ class SimBridge(SuiteNode):
         self._steer = np.zeros(4)
         self._last_command_ns = None
         self._accepted = 0
-        self._rejected = 0
         self._step_timeouts = 0
         self._stopped_on_timeout = False   # lockstep: the last step had no command
         self._differing = 0
-        self._last_rejection = ''
-        self._recent_problem = False
-        self._log_times = {}
         self._started = self.mode == 'realtime'
         self._first_command = False   # lockstep: t_0 answered, waiting for the observers
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -374,18 +372,9 @@ class SimBridge(SuiteNode):
         self.k += 1
         self._publish_step()
 
-    def _throttled(self, kind: str, text: str) -> None:
-        now = time.monotonic()
-        if now - self._log_times.get(kind, -math.inf) >= LOG_THROTTLE:
-            self._log_times[kind] = now
-            self.get_logger().warning(text)
-
     def _reject(self, reason: str) -> None:
-        self._rejected += 1
-        self._last_rejection = reason
-        self._recent_problem = True
-        self._throttled('reject', f'joint_commands rejected ({self._rejected} so far): '
-                                  f'{reason}; the last valid command stays in force')
+        self.diagnostics.reject('joint_commands', f'{reason}; the last valid command stays '
+                                                  'in force')
         self._report_now()
 
     def _report_now(self) -> None:
@@ -405,10 +394,9 @@ class SimBridge(SuiteNode):
                 if rates is not None and not (np.array_equal(rates, self._rates)
                                               and np.array_equal(steer, self._steer)):
                     self._differing += 1
-                    self._recent_problem = True
-                    self._throttled('differing', f'{self._differing} steps got two different '
-                                    f'commands; the first one was applied (stamp '
-                                    f'{stamp / NANO:.6f} s)')
+                    self.diagnostics.event('differing_duplicates', 'a step got two different '
+                                           f'commands; the first one was applied (stamp '
+                                           f'{stamp / NANO:.6f} s)')
                     self._report_now()
                 return
             if stamp != current:
@@ -458,12 +446,12 @@ class SimBridge(SuiteNode):
                 self._started = True
                 self._advance()
             elif now - self._wall_start > self._timeouts['startup_timeout']:
-                self._throttled('startup', 'no joint_commands stamped t_0 within '
-                                f'startup_timeout {self._timeouts["startup_timeout"]:g} s: '
-                                'stepping on with the zero command')
+                self.diagnostics.event('startup_timeout', 'no joint_commands stamped t_0 '
+                                       'within startup_timeout '
+                                       f'{self._timeouts["startup_timeout"]:g} s: stepping '
+                                       'on with the zero command')
                 self._started = True
                 self._step_timeouts += 1
-                self._recent_problem = True
                 self._advance()
             elif now - self._last_republish >= REPUBLISH_PERIOD:
                 self._last_republish = now
@@ -475,10 +463,10 @@ class SimBridge(SuiteNode):
             self._rates = np.zeros(16)
             self._stopped_on_timeout = True
             self._step_timeouts += 1
-            self._recent_problem = True
-            self._throttled('timeout', f'no joint_commands stamped {self.stamp_ns / NANO:.6f} s '
-                            f'within {self._timeouts["step_timeout"]:g} s: legs and wheels '
-                            'stopped, steering held')
+            self.diagnostics.event('step_timeout', 'no joint_commands stamped '
+                                   f'{self.stamp_ns / NANO:.6f} s within '
+                                   f'{self._timeouts["step_timeout"]:g} s: legs and wheels '
+                                   'stopped, steering held')
             self._advance()
             self._publish_diagnostics()
 
@@ -493,39 +481,23 @@ class SimBridge(SuiteNode):
         reading = self._reading
         roll, pitch, _ = reading.rpy
         tipped = abs(roll) > TIP_OVER_ANGLE or abs(pitch) > TIP_OVER_ANGLE
-        status = DiagnosticStatus(name='sim_bridge: simulated Hylos', hardware_id='hylos_sim')
-        if tipped:
-            status.level, status.message = DiagnosticStatus.ERROR, 'rover tipped over'
-        elif self._stopped_on_timeout:
-            status.level = DiagnosticStatus.WARN
-            status.message = (f'no joint_commands within step_timeout '
-                              f'({self._step_timeouts} time-outs): legs and wheels stopped, '
-                              'steering held')
-        elif self._recent_problem:
-            status.level = DiagnosticStatus.WARN
-            status.message = (f'commands rejected: {self._rejected}, step time-outs: '
-                              f'{self._step_timeouts}, differing duplicates: '
-                              f'{self._differing}; last rejection: '
-                              f'{self._last_rejection or "none"}')
-        else:
-            status.level, status.message = DiagnosticStatus.OK, 'running'
-        values = {
-            'mode': self.mode, 'sim_time': f'{ns / NANO:.6f}', 'step': str(self.k),
-            'real_time_factor': f'{self._rtf:.3f}', 'started': str(self._started),
-            'commands_accepted': str(self._accepted), 'commands_rejected': str(self._rejected),
-            'last_rejection': self._last_rejection, 'step_timeouts': str(self._step_timeouts),
-            'differing_duplicate_commands': str(self._differing),
-            'stopped_on_step_timeout': str(self._stopped_on_timeout),
+        d = self.diagnostics
+        d.condition('tipped_over', ERROR if tipped else None, 'rover tipped over')
+        d.condition('stopped_on_step_timeout', WARN if self._stopped_on_timeout else None,
+                    f'no joint_commands within step_timeout ({self._step_timeouts} '
+                    'time-outs): legs and wheels stopped, steering held')
+        d.values = {
+            'mode': self.mode, 'sim_time': f'{ns / NANO:.6f}', 'step': self.k,
+            'real_time_factor': f'{self._rtf:.3f}', 'started': self._started,
+            'commands_accepted': self._accepted, 'commands_rejected': d.rejected_total,
+            'last_rejection': d.last_rejection, 'step_timeouts': self._step_timeouts,
+            'differing_duplicate_commands': self._differing,
+            'stopped_on_step_timeout': self._stopped_on_timeout,
             'wheels_in_contact': ''.join('1' if c else '0' for c in reading.wheel_in_contact),
-            'body_in_contact': str(reading.body_in_contact), 'tipped_over': str(tipped),
+            'body_in_contact': reading.body_in_contact, 'tipped_over': tipped,
         }
-        status.values = [KeyValue(key=key, value=value) for key, value in values.items()]
-        array = DiagnosticArray(status=[status])
-        sec, nanosec = divmod(ns, NANO)
-        array.header.stamp.sec, array.header.stamp.nanosec = sec, nanosec
-        self.pub_diag.publish(array)
+        d.publish(ns)
         self._last_diag_ns = ns
-        self._recent_problem = False
 
     def destroy_node(self):
         self.world.close()
