@@ -72,12 +72,14 @@ def run_echo(sim_seconds: float, wall_limit: float) -> dict:
             'real_time_factor': (stamps[-1] - stamps[0]) / (last - first)}
 
 
-def bench_bridge(sim_seconds: float, log_dir: Path) -> dict:
+def bench_bridge(sim_seconds: float, log_dir: Path, ros_args=None) -> dict:
+    """The bridge in lock-step with the echo; ``ros_args`` replace its default
+    ``--ros-args --params-file nodes.yaml``."""
     from hylos_bringup.ros_env import NodeProcess, lease_domain_id, node_process, ros_environment
     with lease_domain_id() as lease:
         env = ros_environment(lease.domain_id, log_dir)
         bridge = node_process('hylos_sim_bridge', 'sim_bridge', env,
-                              ['--ros-args', '--params-file', str(CONFIG)],
+                              ros_args or ['--ros-args', '--params-file', str(CONFIG)],
                               log_dir / 'sim_bridge.log').start()
         echo = NodeProcess('echo', [sys.executable, __file__, '--echo', '--sim-seconds',
                                     str(sim_seconds)], env, None)
