@@ -32,16 +32,19 @@ from hylos_bringup.scenario import load_scenario, node_parameters
 TARGET_RATIO = 0.5
 
 
-def bag_latencies(bag: Path) -> np.ndarray:
-    """Per step, the publish time of the first joint_commands stamped t_k minus that of
-    the first joint_states stamped t_k (s): the pipeline's latency, without the
-    recorder's own delivery."""
+def bag_latencies(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(stamp ns, latency s, joint_states publish time ns) per step: the publish time of the
+    first joint_commands stamped t_k minus that of the first joint_states stamped t_k, the
+    pipeline's latency without the recorder's own delivery."""
     first = {'/joint_states': {}, '/joint_commands': {}}
     for topic, _, _, msg, sent_ns in read_bag(bag, topics=set(first)):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         first[topic].setdefault(stamp, sent_ns)
     states, commands = first['/joint_states'], first['/joint_commands']
-    return np.array([commands[s] - states[s] for s in states if s in commands]) * 1e-9
+    stamps = np.array(sorted(s for s in states if s in commands), dtype=np.int64)
+    sent = np.array([states[s] for s in stamps], dtype=np.int64)
+    answered = np.array([commands[s] for s in stamps], dtype=np.int64)
+    return stamps, (answered - sent) * 1e-9, sent
 
 
 def main(argv=None) -> int:
@@ -55,7 +58,7 @@ def main(argv=None) -> int:
         folder = run(scenario, Path(out), quiet=True)
         wall = time.monotonic() - start
         summary = json.loads((folder / 'summary.json').read_text())
-        latency = bag_latencies(folder / 'bag' / 'bag_0.mcap') * 1e3
+        latency = bag_latencies(folder / 'bag' / 'bag_0.mcap')[1] * 1e3
         own = resource.getrusage(resource.RUSAGE_SELF)
         children = resource.getrusage(resource.RUSAGE_CHILDREN)
         # The bridge as the scenario starts it, but nobody but the echo to wait for.

@@ -7,11 +7,14 @@ py-spy (native frames included), and the CPU of each split into function familie
 Writes one py-spy ``raw`` (collapsed stacks) file per process under ``--out`` and prints a
 Markdown table: CPU seconds per process (from /proc, so the sampler's own misses do not
 count) and the share of its samples in each family. A sample belongs to the family of the
-innermost frame that names one (scanning from the leaf), else to Python glue.
+innermost frame that names one (scanning from the leaf), else to Python glue; samples
+of a thread waiting (wait set, sleep) are left out.
 """
 
 import argparse
+import linecache
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -35,12 +38,35 @@ FAMILIES = (
     ('model maths', ('hylos_posture/model/', 'hylos_description/')),
     ('physics', ('pybullet', 'hylos_sim_bridge/world.py', 'hylos_sim_bridge/terrain')),
     ('recording', ('mcap', 'hylos_bringup/bag.py', 'hylos_bringup/recorder.py')),
+    ('analysis and plots', ('hylos_bringup/analysis.py', 'hylos_bringup/plots.py',
+                            'matplotlib')),
+    ('start-up imports', ('<frozen importlib',)),
 )
 GLUE = 'Python glue'
+IDLE = 'idle'
+PYTHON_FRAME = re.compile(r'\((?P<path>[^()]+\.py):(?P<line>\d+)\)$')
+
+
+def _source(path: str, line: int) -> str:
+    for base in sys.path:
+        text = linecache.getline(os.path.join(base, path), line)
+        if text:
+            return text
+    return ''
 
 
 def family(stack: str) -> str:
-    for frame in reversed(stack.split(';')):
+    """The family of one sample; IDLE when its innermost Python frame waits (a wait set
+    or a sleep: py-spy's native mode cannot tell such a thread idle)."""
+    frames = stack.split(';')
+    for frame in reversed(frames):
+        match = PYTHON_FRAME.search(frame)
+        if match:
+            source = _source(match['path'], int(match['line']))
+            if '.wait(' in source or 'sleep(' in source:
+                return IDLE
+            break
+    for frame in reversed(frames):
         for name, needles in FAMILIES:
             if any(needle in frame for needle in needles):
                 return name
@@ -56,6 +82,7 @@ def read_profile(path: Path) -> Counter:
         stack, _, count = line.rpartition(' ')
         if stack and count.isdigit():
             counts[family(stack)] += int(count)
+    counts.pop(IDLE, None)
     return counts
 
 
@@ -65,6 +92,17 @@ def cpu_seconds(pid: int) -> float | None:
     except OSError:
         return None
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def process_name(pid: int) -> str | None:
+    """Which of PROCESSES ``pid`` runs (the executable is argv[0] or, under a
+    python launcher, argv[1])."""
+    try:
+        argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+    except OSError:
+        return None
+    return next((n for n in PROCESSES if any(a.endswith(n.encode()) for a in argv[:2])),
+                None)
 
 
 class Sampler(threading.Thread):
@@ -92,22 +130,13 @@ class Sampler(threading.Thread):
         while not self.stopping.wait(0.2):
             for child in Path(f'/proc/{os.getpid()}/task').glob('*/children'):
                 for pid in map(int, child.read_text().split()):
-                    name = self._name(pid)
+                    name = process_name(pid)
                     if name and name not in self.pids:
                         self.attach(name, pid)
             for name, pid in self.pids.items():
                 cpu = cpu_seconds(pid)
                 if cpu is not None and name != 'runner':
                     self.cpu[name] = cpu
-
-    @staticmethod
-    def _name(pid: int) -> str | None:
-        try:
-            argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
-        except OSError:
-            return None
-        return next((n for n in PROCESSES if any(a.endswith(n.encode()) for a in argv[:2])),
-                    None)
 
     def finish(self) -> None:
         self.stopping.set()
@@ -141,19 +170,22 @@ def main(argv=None) -> int:
         finally:
             wall = time.monotonic() - start
             sampler.finish()
-    names = ['runner', *PROCESSES]
-    families = [name for name, _ in FAMILIES] + [GLUE]
     print(f'{scenario.name}, {scenario.duration:.0f} s simulated, {wall:.0f} s wall '
           f'(start-up and analysis included)\n')
-    print('| process | CPU s | samples | ' + ' | '.join(families) + ' |')
+    print_table(args.out, sampler.cpu)
+    return 0
+
+
+def print_table(folder: Path, cpu: dict) -> None:
+    """The Markdown table of the profiles in ``folder``."""
+    families = [name for name, _ in FAMILIES] + [GLUE]
+    print('| process | CPU s | busy samples | ' + ' | '.join(families) + ' |')
     print('|---' * (3 + len(families)) + '|')
-    for name in names:
-        counts = read_profile(args.out / f'{name}.txt')
+    for name in ('runner', *PROCESSES):
+        counts = read_profile(folder / f'{name}.txt')
         total = sum(counts.values()) or 1
         shares = ' | '.join(f'{100 * counts[f] / total:.0f} %' for f in families)
-        print(f'| {name} | {sampler.cpu.get(name) or 0:.1f} | {sum(counts.values())} '
-              f'| {shares} |')
-    return 0
+        print(f'| {name} | {cpu.get(name) or 0:.1f} | {sum(counts.values())} | {shares} |')
 
 
 if __name__ == '__main__':
