@@ -8,7 +8,8 @@ Writes one py-spy ``raw`` (collapsed stacks) file per process under ``--out`` an
 Markdown table: CPU seconds per process (from /proc, so the sampler's own misses do not
 count) and the share of its samples in each family. A sample belongs to the family of the
 innermost frame that names one (scanning from the leaf), else to Python glue; samples
-of a thread waiting (wait set, sleep) are left out.
+of a thread waiting (wait set, lock, sleep) and of the sampler's own thread are left
+out.
 """
 
 import argparse
@@ -57,13 +58,15 @@ def _source(path: str, line: int) -> str:
 
 def family(stack: str) -> str:
     """The family of one sample; IDLE when its innermost Python frame waits (a wait set
-    or a sleep: py-spy's native mode cannot tell such a thread idle)."""
+    a lock or a sleep: py-spy's native mode cannot tell such a thread idle)."""
     frames = stack.split(';')
+    if any(frame.startswith('Sampler.run (') for frame in frames):
+        return IDLE   # the sampler's own thread
     for frame in reversed(frames):
         match = PYTHON_FRAME.search(frame)
         if match:
             source = _source(match['path'], int(match['line']))
-            if '.wait(' in source or 'sleep(' in source:
+            if any(call in source for call in ('.wait(', 'sleep(', '.acquire(')):
                 return IDLE
             break
     for frame in reversed(frames):

@@ -156,7 +156,7 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
     (hylos_bringup.video). ``live``: serve every topic to Foxglove over its WebSocket
     protocol at (host, port) while the run lasts (hylos_bringup.live_view)."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from hylos_common.node import SuiteNode, make_executor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
 
@@ -184,8 +184,11 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
                       file=sys.stderr, flush=True)
         env = ros_environment(lease.domain_id, log_dir)
         rclpy.init(context=context, domain_id=lease.domain_id)
-        node = rclpy.create_node('scenario_runner', context=context)
-        executor = SingleThreadedExecutor(context=context)
+        # The recorder's per-message cost is the executor's wake-up: the suite's node and
+        # executor (no QoS event handlers on ~20 subscriptions, one wait set kept, direct
+        # callbacks) cut the runner's CPU, which the bridge and nodes share the cores with.
+        node = SuiteNode('scenario_runner', context=context)
+        executor = make_executor(context)
         executor.add_node(node)
 
         def on_clock(now_ns: int) -> None:
