@@ -45,6 +45,7 @@ FAMILIES = (
 )
 GLUE = 'Python glue'
 IDLE = 'idle'
+BLOCKED = re.compile(r'0x[0-9a-f]+ \(libc\.so')
 PYTHON_FRAME = re.compile(r'\((?P<path>[^()]+\.py):(?P<line>\d+)\)$')
 
 
@@ -62,6 +63,8 @@ def family(stack: str) -> str:
     frames = stack.split(';')
     if any(frame.startswith('Sampler.run (') for frame in frames):
         return IDLE   # the sampler's own thread
+    if BLOCKED.match(frames[-1]) and any(f.startswith('rcl_wait (') for f in frames):
+        return IDLE   # blocked in a system call inside the executor's wait
     for frame in reversed(frames):
         match = PYTHON_FRAME.search(frame)
         if match:
