@@ -7,7 +7,7 @@ another process (hylos_sim_bridge/echo.py) for the same simulated time: the spee
 simulator and one DDS round trip per step allow. Target: the scenario's real-time factor
 at least 0.5 of the bridge-with-echo figure.
 
-    python bench/bench_scenario.py [scenario] [--duration S]
+    python bench/bench_scenario_echo.py [scenario] [--duration S]
 
 Prints both real-time factors and their ratio (PASS/FAIL), the scenario's start-up and
 analysis times, the CPU seconds of the runner and of its children, and the
