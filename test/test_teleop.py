@@ -83,14 +83,9 @@ def figures(rig, wall: float) -> dict:
         turned += math.remainder(b - a, 2.0 * math.pi)
     centre = max(math.hypot(x - turn0[1], y - turn0[2]) for t, x, y, _ in truth
                  if TURN_START <= t <= END)
-    # A branch flip swings a wheel by about pi within a step while the command is steady
-    # (the second after each change of mode is the re-steering).
-    steady = [(CRAB_START + 1.0, TURN_START), (TURN_START + 1.0, TURN_START + TURN_TIME)]
-    flips = 0
-    for t0, t1 in steady:
-        steer = [g for t, g in rig.steering if t0 <= t <= t1 and len(g) == 4]
-        flips += sum(1 for a, b in zip(steer, steer[1:], strict=False)
-                     if max(abs(p - q) for p, q in zip(a, b, strict=True)) > 0.75 * math.pi)
+    steer = [(t, g) for t, g in rig.steering if CRAB_START <= t <= END]
+    flips = sum(1 for (_, a), (_, b) in zip(steer, steer[1:], strict=False)
+                if max(abs(p - q) for p, q in zip(a, b, strict=True)) > math.pi / 2)
     return {
         'sim_per_wall': (truth[-1][0] - truth[0][0]) / wall,
         'crab_lateral': crab1[2] - crab0[2], 'crab_expected': CRAB_SPEED * CRAB_TIME,
@@ -115,10 +110,6 @@ def teleop_scenario():
         'trajectory': {'shape': 'none'}, 'posture': {'mode': 'nominal'}})
 
 
-@pytest.mark.xfail(reason='issue 14: the re-steering of each change of mode (0.3 s into '
-                   'the crab, 0.7 s into the spot turn from the forward crab branch) leaves '
-                   '94.7 % of the crab and 93 % of the turn (20 Hz, lock-step), under the '
-                   '95 % asked', strict=False)
 @pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
 @pytest.mark.parametrize('rate', [20.0, 1000.0])
 def test_teleop_crab_and_spot_turn_at_any_rate(tmp_path, mode, rate):
