@@ -246,8 +246,8 @@ class CmdVelSync:
 
     Teleop rules (docs/teleop.md). A cmd_vel stamped like a recent joint_states (a source
     in step answers the sensors of t_k with a cmd_vel stamped t_k) is an answer, filed
-    under its stamp. Any other stamp (zero, an old one, or the sender's own clock: a wall
-    clock far ahead of sim time) is teleop's: filed at the newest sensor
+    under its stamp. Any other stamp (zero, or the sender's own clock: a wall clock ahead
+    of sim time, a sim clock between two steps) is teleop's: filed at the newest sensor
     stamp, where the newest command replaces the one before, so the choice never depends
     on how many arrived within a step, and its stamp is never adopted as the newest.
     Teleop never answers a step, so once it is heard past the start-up the source counts
@@ -289,16 +289,15 @@ class CmdVelSync:
 
     def is_answer(self, stamp: int) -> bool:
         """Whether a cmd_vel stamped ``stamp`` answers a step: stamped like a recent
-        joint_states or a little ahead of the newest (a step whose sensors are still on
-        their way; at most ``timeout``), or any stamp before the first joint_states
-        (nothing to tell teleop by yet). A zero stamp answers t_0 on sim time from 0 only
-        in the first steps while the source is in step (its start-up repeats, which may
-        arrive after the sensors of t_1, are repeats of the t_0 answer: ignored)."""
+        joint_states, or any stamp before the first joint_states (nothing to tell teleop
+        by yet). A zero stamp answers t_0 on sim time from 0 only while the source is in
+        step and t_0 is still the newest step (its start-up repeats, which may arrive
+        after the sensors of t_1, are then repeats of the t_0 answer: ignored)."""
         if self.first_sensor is None:
             return stamp != 0
         if stamp == 0:
             return self.in_step and self.first_sensor == 0 and len(self._sensors) < 3
-        return stamp in self._sensors or 0 < stamp - self.newest_sensor <= self.timeout
+        return stamp in self._sensors
 
     def receive(self, stamp: int, value: np.ndarray) -> int | None:
         """Store a cmd_vel; the stamp it is filed under, None when out of order."""
@@ -335,14 +334,13 @@ class CmdVelSync:
         ``has_source()``: whether anybody publishes cmd_vel (asked only before a wait)."""
         entry = self.buffer.newest_before(stamp)
         if previous is not None and previous < stamp:
-            if entry is not None and entry[0] == previous and previous in self._answers:
+            if previous in self._answers:
                 self._hits += 1
                 if self._hits >= CMD_VEL_RESYNC:
                     self.in_step = True
             else:
                 self._hits = 0
-                if ((entry is None or entry[0] < previous) and self.in_step and self.wait
-                        and has_source()):
+                if self.in_step and self.wait and has_source():
                     start = not self.waiting
                     self.waiting = True
                     return CmdVelChoice(None, previous, start)
