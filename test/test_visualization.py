@@ -204,7 +204,15 @@ def test_video_has_the_frames_and_size_expected(run):
     # Not a blank picture: the sky, the ground and the rover differ.
     assert frames[-1].std() > 10.0
     with Image.open(folder / 'video.gif') as gif:
-        assert gif.n_frames == math.ceil(expected / GIF_EVERY)
+        # The GIF encoder merges identical consecutive frames (a rover standing still) and
+        # adds up their durations: the whole length is what must match.
+        shown = []
+        for index in range(gif.n_frames):
+            gif.seek(index)
+            shown.append(gif.info['duration'])
+        frame_ms = 1000.0 * GIF_EVERY / FPS
+        assert sum(shown) == pytest.approx(math.ceil(expected / GIF_EVERY) * frame_ms,
+                                           abs=gif.n_frames)
         assert gif.size == (SIZE[0] // GIF_SCALE, SIZE[1] // GIF_SCALE)
     with Image.open(folder / 'still.png') as still:
         assert still.size == SIZE
