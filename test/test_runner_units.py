@@ -10,10 +10,13 @@ import yaml
 from geometry_msgs.msg import WrenchStamped
 from hylos_bringup.bag import BagWriter, bag_topics, read_bag, write_metadata
 from hylos_bringup.messages import full_definition
+from hylos_bringup.recorder import opens_with_stamp, stamp_of
 from hylos_bringup.scenario import load_scenario, reference_trajectory
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 
 from hylos_bringup import analysis, compare, metrics, plots
 
@@ -301,3 +304,20 @@ def test_compare_prints_the_paper_next_to_the_runs(tmp_path, capsys):
     assert 'asymmetric: max roll/pitch error 1.60/0.40 deg' in out and 'reproduced' in out
     assert 'asymmetric_rolling: max |roll| 32.0 deg, tipped over' in out
     assert compare.main([str(tmp_path / 'nothing')]) == 1
+
+
+# --- recorder --------------------------------------------------------------------------
+
+def test_the_recorder_reads_the_opening_stamp_of_the_serialized_bytes():
+    odometry = Odometry()
+    odometry.header.stamp.sec, odometry.header.stamp.nanosec = 37, 990_000_000
+    odometry.pose.pose.position.x = 1.5
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = 2, 5
+    assert stamp_of(serialize_message(odometry)) == 37_990_000_000
+    assert stamp_of(serialize_message(clock)) == 2_000_000_005
+    # big-endian CDR: representation identifier 0x0000
+    assert stamp_of(b'\x00\x00\x00\x00' + (3).to_bytes(4, 'big') + (7).to_bytes(4, 'big')) \
+        == 3_000_000_007
+    assert opens_with_stamp(Odometry) and opens_with_stamp(Clock)
+    assert not opens_with_stamp(String)

@@ -85,8 +85,6 @@ def test_asymmetric_at_three_times_the_papers_speed(run):
     assert not s['tipped_over']
 
 
-@pytest.mark.xfail(reason='same seed, different figures in a clean-clone run; '
-                          'unexplained (issue 8)')
 def test_same_seed_gives_the_same_ground_truth(run):
     first = run('asymmetric', '--speed', 0.25, '--duration', 14)
     second = run('asymmetric', '--speed', 0.25, '--duration', 14, tag='repeat')
@@ -100,8 +98,6 @@ def test_same_seed_gives_the_same_ground_truth(run):
 WALL_CLOCK_KEYS = ('real_time_factor', 'message_counts', '_folder')
 
 
-@pytest.mark.xfail(reason='same seed, different figures in a clean-clone run; '
-                          'unexplained (issue 8)')
 def test_same_seed_gives_the_same_summary(run):
     """Every figure of summary.json, not only the ground truth (issue 11 item 9: the slip
     was placed by arrival time)."""

@@ -6,6 +6,10 @@ time is the simulated time of the last ``clock`` received; the publish time is t
 publisher's send time (as rosbag2 records it), which orders the messages of one publisher
 exactly, whatever the order they were delivered in. Topics
 appear while the run starts, so the graph is polled and new topics are subscribed.
+
+The stamp of every message that opens with a header is read from its bytes, so that the
+runner knows what has arrived: it starts the run once every topic has been heard and ends
+it once every topic has reached the last step (run_scenario), whatever the delivery delays.
 """
 
 from collections.abc import Callable
@@ -27,12 +31,26 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_TOPICS = ('robot_description', 'tf_static', 'terrain')
+def stamp_of(data: bytes) -> int:
+    """The opening stamp (ns) of a CDR message whose first field is a Header or a Time: it
+    follows the 4-byte encapsulation header (bytes 0-1 say the byte order), as int32 sec
+    and uint32 nanosec."""
+    order = 'little' if data[1] & 1 else 'big'
+    sec = int.from_bytes(data[4:8], order, signed=True)
+    return sec * 1_000_000_000 + int.from_bytes(data[8:12], order)
+
+
+def opens_with_stamp(cls) -> bool:
+    """Whether messages of ``cls`` open with a stamp :func:`stamp_of` can read."""
+    first = next(iter(cls.get_fields_and_field_types().values()), None)
+    return first in ('std_msgs/Header', 'builtin_interfaces/Time')
 
 
 class TopicRecorder:
     """Subscribes ``node`` to every topic it can decode and writes each message to ``bag``.
 
     ``on_clock(t_ns)`` is called with each simulated time received on ``clock``.
+    ``last_stamps`` holds, per topic that opens with a stamp, the newest stamp received.
     """
 
     def __init__(self, node: Node, bag: BagWriter,
@@ -44,9 +62,12 @@ class TopicRecorder:
         self.counts: dict[str, int] = {}
         self._subscriptions = {}
         self.skipped: dict[str, str] = {}
+        self.last_stamps: dict[str, int] = {}
 
-    def subscribe(self, topic: str, type_name: str) -> bool:
-        """Record ``topic`` (absolute or relative to the node's namespace)."""
+    def subscribe(self, topic: str, type_name: str,
+                  also: Callable[[bytes], None] | None = None) -> bool:
+        """Record ``topic`` (absolute or relative to the node's namespace); ``also(data)``
+        is called after each message is recorded."""
         name = self.node.resolve_topic_name(topic)
         if name in self._subscriptions or name in self.skipped:
             return False
@@ -61,13 +82,26 @@ class TopicRecorder:
         is_clock = name.rsplit('/', 1)[-1] == 'clock' and type_name.endswith('Clock')
         self.counts[name] = 0
         self._subscriptions[name] = self.node.create_subscription(
-            cls, name, self._recorder_of(name, is_clock), qos, raw=True)
+            cls, name, self._recorder_of(name, is_clock, opens_with_stamp(cls), also), qos,
+            raw=True)
         return True
 
-    def _recorder_of(self, name: str, is_clock: bool):
+    def resolve(self, topic: str) -> str:
+        return self.node.resolve_topic_name(topic)
+
+    def publisher_count(self, topic: str) -> int:
+        """Publishers matched by the recording subscription of ``topic`` (0 if none)."""
+        subscription = self._subscriptions.get(self.resolve(topic))
+        return subscription.get_publisher_count() if subscription is not None else 0
+
+    def _recorder_of(self, name: str, is_clock: bool, stamped: bool, also):
         # Two arguments: rclpy then passes the message info with the publisher's send time.
         def record(data: bytes, info) -> None:
             self._record(name, data, is_clock, info.get('source_timestamp', 0))
+            if stamped:
+                self.last_stamps[name] = max(self.last_stamps.get(name, -1), stamp_of(data))
+            if also is not None:
+                also(data)
         return record
 
     def discover(self) -> list[str]:

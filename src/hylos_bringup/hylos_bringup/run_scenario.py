@@ -9,8 +9,13 @@ process by pid and writes ``results/<scenario>/<YYYYmmdd-HHMMSS>/``: ``summary.j
 ``timeseries.csv``, the plots and ``bag/`` (docs/design.md, Scenarios and reports).
 
 Order of start-up, chosen so that discovery time never changes the run: the four nodes
-first; then the path, republished until the trajectory controller has it; then the
-bridge, which holds t = 0 until the first command of the complete chain arrives.
+first, until the recorder hears each of their publishers; then the path, republished
+until the trajectory controller has it; then the bridge, which holds t = 0 until the first
+command of the complete chain arrives and ``ground_truth/odom`` has a subscriber. The
+runner subscribes to it last, once the recorder has a message of every other sensor topic
+of the bridge, so the bag holds t = 0 of every topic. At the end the runner waits until
+every per-step topic has reached the last step before it stops the processes, so a late
+delivery never shortens the bag.
 """
 
 import argparse
@@ -65,6 +70,13 @@ KNOWN_TOPICS = {
 START_TIMEOUT = 60.0     # wall s for the processes to join the graph (2 loaded cores)
 STALL_TIMEOUT = 30.0     # wall s without simulated time advancing
 TIP_HOLD = 1.0           # sim s recorded after a tip-over before stopping early
+END_TIMEOUT = 20.0       # wall s for every per-step topic to reach the last step
+# The topic the bridge counts its observers on (startup_observers): subscribed last.
+GATE_TOPIC = 'ground_truth/odom'
+# Per-step topics of the nodes and of the bridge that the analysis reads.
+NODE_TOPICS = ('joint_commands', 'odom', 'posture', 'cmd_vel')
+BRIDGE_TOPICS = ('clock', 'joint_states', 'imu', 'ground_truth/wheel_slip',
+                 *(f'contact_forces/{leg}' for leg in ('fl', 'fr', 'rl', 'rr')))
 
 
 class RunError(RuntimeError):
@@ -204,7 +216,8 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         recorder = TopicRecorder(node, bag if live_sink is None else Tee(bag, live_sink),
                                  on_clock)
         for topic, type_name in KNOWN_TOPICS.items():
-            recorder.subscribe(topic, type_name)
+            if topic != GATE_TOPIC:
+                recorder.subscribe(topic, type_name)
 
         def on_truth(data: bytes) -> None:
             msg = deserialize_message(data, odometry_cls)
@@ -213,7 +226,6 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
             if state.tipped_at is None and max(abs(roll), abs(pitch)) > scenario.metrics.tip_angle:
                 state.tipped_at = state.sim
 
-        node.create_subscription(odometry_cls, 'ground_truth/odom', on_truth, 10, raw=True)
         path_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE)
         path_pub = node.create_publisher(message_class('nav_msgs/msg/Path'), 'reference_path',
@@ -235,11 +247,20 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         for name in CONTROL_NODES:
             start('hylos_posture', name)
         _wait_for_nodes(executor, node, processes, CONTROL_NODES, recorder)
+        _wait_until(executor, processes, lambda: all(
+            recorder.publisher_count(t) for t in NODE_TOPICS), START_TIMEOUT,
+            'the recorder did not hear the publishers of ' + ', '.join(NODE_TOPICS))
         phase('control nodes up')
         _send_path(executor, node, path_pub, path_message(scenario), processes)
         phase('reference path delivered')
         start('hylos_sim_bridge', 'sim_bridge')
         _wait_for_nodes(executor, node, processes, ('sim_bridge',), recorder)
+        # The bridge republishes t_0 while it waits: once the recorder has every sensor
+        # topic, the gate opens.
+        _wait_until(executor, processes, lambda: all(
+            recorder.counts[recorder.resolve(t)] for t in BRIDGE_TOPICS), START_TIMEOUT,
+            'the recorder did not hear t_0 on ' + ', '.join(BRIDGE_TOPICS))
+        recorder.subscribe(GATE_TOPIC, KNOWN_TOPICS[GATE_TOPIC], also=on_truth)
         phase('sim_bridge up')
         announced = False
 
@@ -275,9 +296,11 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         if progress is not None:
             progress.update(state.sim - state.start_sim, rtf, force=True)
             progress.close()
-        # Drain what is already queued, then stop the bridge first so no step is lost.
-        for _ in range(50):
-            executor.spin_once(timeout_sec=0.0)
+        # The run ends at a stamp, not at whatever the recorder had received when it
+        # stopped, so the same seed gives the same series and summary.
+        end_time = end_sim if state.tipped_at is None else min(end_sim, state.tipped_at
+                                                                + TIP_HOLD)
+        _wait_for_last_step(executor, processes, recorder, end_time)
     finally:
         for proc in reversed(processes):
             proc.stop()
@@ -292,10 +315,6 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
             if live_sink is not None:
                 live_sink.close()
     write_metadata(bag)
-    # The run ends at a stamp, not at whatever the recorder had received when it stopped,
-    # so the same seed gives the same series and summary.
-    end_time = end_sim if state.tipped_at is None else min(
-        end_sim if end_sim is not None else math.inf, state.tipped_at + TIP_HOLD)
     _write_results(scenario, folder, rtf, end_time)
     if video:
         wall = time.monotonic()
@@ -347,6 +366,33 @@ def _wait_for_nodes(executor, node, processes, names, recorder) -> None:
             return
     missing = sorted(set(names) - set(node.get_node_names()))
     raise RunError(f'{", ".join(missing)} did not start within {START_TIMEOUT:.0f} s')
+
+
+def _wait_until(executor, processes, condition, timeout: float, failure: str) -> None:
+    """Spin until ``condition()``; RunError(``failure``) after ``timeout`` wall seconds."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise RunError(f'{failure} within {timeout:.0f} s')
+        executor.spin_once(timeout_sec=0.05)
+        _check_alive(processes)
+
+
+def _wait_for_last_step(executor, processes, recorder, end_time: float) -> None:
+    """Spin until every per-step topic has a message stamped at or after ``end_time``
+    (the bridge steps on meanwhile); warns after END_TIMEOUT wall seconds."""
+    end_ns = round(end_time * 1e9)
+    topics = [recorder.resolve(t) for t in (GATE_TOPIC, *NODE_TOPICS, *BRIDGE_TOPICS)]
+
+    def behind() -> list[str]:
+        return [t for t in topics if recorder.last_stamps.get(t, -1) < end_ns]
+
+    try:
+        _wait_until(executor, processes, lambda: not behind(), END_TIMEOUT, '')
+    except RunError:
+        print(f'[run_scenario] warning: {", ".join(behind())} did not reach '
+              f't = {end_time:.2f} s within {END_TIMEOUT:.0f} s: the bag ends early',
+              file=sys.stderr)
 
 
 def _send_path(executor, node, publisher, message, processes) -> None:

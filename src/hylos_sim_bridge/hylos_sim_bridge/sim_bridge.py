@@ -12,7 +12,10 @@ Modes (section 5). ``lockstep``: publish the sensors stamped t_k, wait for a
 ``joint_commands`` stamped t_k (at most ``step_timeout`` wall seconds, then warn, zero the
 leg and wheel rates and hold the steering: a dead solver must not drive the rover), apply
 it and step the physics to t_k+1. At start t_0 is republished
-until the first command stamped t_0 arrives or ``startup_timeout`` passes. ``realtime``:
+until the first command stamped t_0 arrives and ``startup_observers`` subscribers listen on
+``ground_truth/odom`` (a recorder), or ``startup_timeout`` passes; then t_0 is published
+once more and the run goes on once every subscriber has acknowledged it (at most
+``STARTUP_ACK_TIMEOUT``), so that a recorder holds the whole run. ``realtime``:
 step at wall-clock pace and apply each command when it arrives; a command older than
 ``command_timeout`` stops the legs and wheels. The node is event driven (a subscription
 and a steady wall-clock timer), so it runs in its own process or in a shared executor;
@@ -36,6 +39,7 @@ from hylos_description.rotations import quaternion_from_rpy
 from hylos_description.urdf import robot_urdf
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -48,6 +52,7 @@ from hylos_sim_bridge.visualization import WORLD_FRAME, LinkTreeTf, terrain_mark
 from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
 
 TIMER_PERIOD = 0.02          # wall seconds between time-out checks
+STARTUP_ACK_TIMEOUT = 2.0    # wall seconds for the subscribers to acknowledge the last t_0
 REPUBLISH_PERIOD = 0.1       # wall seconds between repeats of t_0 at start-up
 EXTRA_DIAGNOSTICS_PERIOD = 0.1   # sim seconds between diagnostics sent on a rejection
 LOG_THROTTLE = 2.0           # wall seconds between two log lines of one kind
@@ -421,11 +426,23 @@ class SimBridge(SuiteNode):
         self._accepted += 1
         self._stopped_on_timeout = False
         if self.mode == 'lockstep':
-            if not self._started and not self._observed():
-                self._first_command = True   # applied once the observers listen
+            if not self._started:
+                self._first_command = True   # applied by the timer once the observers listen
                 return
-            self._started = True
             self._advance()
+
+    def _wait_for_acknowledgements(self) -> None:
+        """Until every matched subscriber of the sensor topics has t_0 (reliable QoS), or
+        STARTUP_ACK_TIMEOUT: keep-last 10 would drop it for a late reader within 10 steps."""
+        deadline = time.monotonic() + STARTUP_ACK_TIMEOUT
+        for publisher in (self.pub_clock, self.pub_joints, self.pub_imu, *self.pub_forces,
+                          self.pub_odom, self.pub_slip):
+            left = deadline - time.monotonic()
+            if left <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
+                self.diagnostics.event('startup_unacknowledged', 'a subscriber of '
+                                       f'{publisher.topic_name} did not acknowledge t_0 '
+                                       f'within {STARTUP_ACK_TIMEOUT:g} s')
+                return
 
     def _observed(self) -> bool:
         return self.pub_odom.get_subscription_count() >= self.startup_observers
@@ -443,6 +460,7 @@ class SimBridge(SuiteNode):
             if self._first_command and self._observed():
                 # Publish t_0 once more so the observers record it, then go.
                 self._publish_messages()
+                self._wait_for_acknowledgements()
                 self._started = True
                 self._advance()
             elif now - self._wall_start > self._timeouts['startup_timeout']:
