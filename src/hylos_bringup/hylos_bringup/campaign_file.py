@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from hylos_description.values import positive
 
-from hylos_bringup.config import config_path
+from hylos_bringup.config import config_path, resolve_named_file
 from hylos_bringup.scenario import (
     NODES,
     POSTURE_MODES,
@@ -117,26 +118,12 @@ def _choice(choices):
 
 def _positive(document: dict, key: str, default):
     value = document.get(key, default)
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f'{key}: expected a positive number, got {value!r}')
-    return float(value)
+    return None if value is None else positive(value, key)
 
 
 def resolve_campaign_path(name_or_path: str) -> Path:
     """A campaign name from config/campaigns, or a path to a YAML file."""
-    path = Path(name_or_path)
-    if path.suffix in ('.yaml', '.yml') or path.parent != Path('.'):
-        if not path.is_file():
-            raise ValueError(f'campaign file {name_or_path} does not exist')
-        return path
-    candidate = campaign_dir() / f'{name_or_path}.yaml'
-    if not candidate.is_file():
-        available = ', '.join(sorted(p.stem for p in campaign_dir().glob('*.yaml')))
-        raise ValueError(f'unknown campaign {name_or_path!r} (available: {available})')
-    return candidate
+    return resolve_named_file(name_or_path, campaign_dir(), 'campaign')
 
 
 def load_campaign(name_or_path: str) -> Campaign:

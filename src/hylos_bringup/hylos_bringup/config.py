@@ -13,6 +13,21 @@ def config_path(*parts: str) -> Path:
     return Path(get_package_share_directory('hylos_bringup'), 'config', *parts)
 
 
+def resolve_named_file(name_or_path: str, folder: Path, kind: str) -> Path:
+    """A YAML file of ``folder`` named by its stem (``asymmetric``), or a path to any YAML
+    file; ValueError naming the ``kind`` (scenario, campaign) and what is available."""
+    path = Path(name_or_path)
+    if path.suffix in ('.yaml', '.yml') or path.parent != Path('.'):
+        if not path.is_file():
+            raise ValueError(f'{kind} file {name_or_path} does not exist')
+        return path
+    candidate = folder / f'{name_or_path}.yaml'
+    if not candidate.is_file():
+        available = ', '.join(sorted(p.stem for p in folder.glob('*.yaml')))
+        raise ValueError(f'unknown {kind} {name_or_path!r} (available: {available})')
+    return candidate
+
+
 def node_section(name: str, params_file: str | Path | None = None) -> dict:
     """The ``ros__parameters`` of node ``name`` in a parameter file (nodes.yaml by default),
     empty when the file has no section for it.

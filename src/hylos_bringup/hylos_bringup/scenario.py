@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from hylos_description.values import finite, positive
 
-from hylos_bringup.config import config_path
+from hylos_bringup.config import config_path, resolve_named_file
 
 TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'step', 'pothole', 'heightmap',
             'family')
@@ -102,42 +103,22 @@ class Scenario:
         if terrain_file is not None:
             terrain = replace(terrain, kind='heightmap', file=str(terrain_file))
         if cell_size is not None:
-            terrain = replace(terrain, cell_size=_positive(cell_size, 'cell_size'))
+            terrain = replace(terrain, cell_size=positive(cell_size, 'cell_size'))
         if height_scale is not None:
-            terrain = replace(terrain, height_scale=_positive(height_scale, 'height_scale'))
+            terrain = replace(terrain, height_scale=positive(height_scale, 'height_scale'))
         if trajectory is not None:
             traj = replace(traj, controller=_choice(trajectory, TRAJECTORY_MODES, 'trajectory'))
         if speed is not None:
-            traj = replace(traj, speed=_positive(speed, 'speed'))
+            traj = replace(traj, speed=positive(speed, 'speed'))
         if posture_control is not None:
             changes['posture_mode'] = _choice(posture_control, POSTURE_MODES, 'posture_control')
         if duration is not None:
-            changes['duration'] = _positive(duration, 'duration')
+            changes['duration'] = positive(duration, 'duration')
         if seed is not None:
             changes['seed'] = int(seed)
         if gui is not None:
             changes['gui'] = bool(gui)
         return replace(self, terrain=terrain, trajectory=traj, **changes)
-
-
-def _positive(value, key: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{key}: expected a number, got {value!r}') from None
-    if not math.isfinite(number) or number <= 0.0:
-        raise ValueError(f'{key}: must be positive and finite, got {value!r}')
-    return number
-
-
-def _number(value, key: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{key}: expected a number, got {value!r}') from None
-    if not math.isfinite(number):
-        raise ValueError(f'{key}: must be finite, got {value!r}')
-    return number
 
 
 def _choice(value, choices, key: str) -> str:
@@ -160,16 +141,7 @@ def _mapping(value, key: str, allowed: set[str] | None = None) -> dict:
 
 def resolve_scenario_path(name_or_path: str) -> Path:
     """A scenario name from config/scenarios, or a path to a YAML file."""
-    path = Path(name_or_path)
-    if path.suffix in ('.yaml', '.yml') or path.parent != Path('.'):
-        if not path.is_file():
-            raise ValueError(f'scenario file {name_or_path} does not exist')
-        return path
-    candidate = scenario_dir() / f'{name_or_path}.yaml'
-    if not candidate.is_file():
-        raise ValueError(f'unknown scenario {name_or_path!r} (available: '
-                         f'{", ".join(available_scenarios())})')
-    return candidate
+    return resolve_named_file(name_or_path, scenario_dir(), 'scenario')
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -192,24 +164,24 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
         raise ValueError('terrain.file: a heightmap terrain needs a file')
     terrain = Terrain(
         kind=kind, file=terrain_file,
-        cell_size=_positive(terrain_doc.pop('cell_size', 0.02), 'terrain.cell_size'),
-        height_scale=_positive(terrain_doc.pop('height_scale', 1.0), 'terrain.height_scale'),
+        cell_size=positive(terrain_doc.pop('cell_size', 0.02), 'terrain.cell_size'),
+        height_scale=positive(terrain_doc.pop('height_scale', 1.0), 'terrain.height_scale'),
         options=terrain_doc)
     start_doc = _mapping(document.get('start'), 'start', {'x', 'y', 'yaw'})
-    start = tuple(_number(start_doc.get(key, 0.0), f'start.{key}') for key in ('x', 'y', 'yaw'))
+    start = tuple(finite(start_doc.get(key, 0.0), f'start.{key}') for key in ('x', 'y', 'yaw'))
     traj_doc = _mapping(document.get('trajectory'), 'trajectory', set(Trajectory.__annotations__))
     defaults = Trajectory()
     trajectory = Trajectory(
         shape=_choice(traj_doc.get('shape', defaults.shape), SHAPES, 'trajectory.shape'),
-        length=_number(traj_doc.get('length', defaults.length), 'trajectory.length'),
-        speed=_positive(traj_doc.get('speed', defaults.speed), 'trajectory.speed'),
-        amplitude=_number(traj_doc.get('amplitude', defaults.amplitude), 'trajectory.amplitude'),
-        start_time=_number(traj_doc.get('start_time', defaults.start_time),
+        length=finite(traj_doc.get('length', defaults.length), 'trajectory.length'),
+        speed=positive(traj_doc.get('speed', defaults.speed), 'trajectory.speed'),
+        amplitude=finite(traj_doc.get('amplitude', defaults.amplitude), 'trajectory.amplitude'),
+        start_time=finite(traj_doc.get('start_time', defaults.start_time),
                            'trajectory.start_time'),
-        ramp=_number(traj_doc.get('ramp', defaults.ramp), 'trajectory.ramp'),
+        ramp=finite(traj_doc.get('ramp', defaults.ramp), 'trajectory.ramp'),
         controller=_choice(traj_doc.get('controller', defaults.controller), TRAJECTORY_MODES,
                            'trajectory.controller'),
-        sample_period=_positive(traj_doc.get('sample_period', defaults.sample_period),
+        sample_period=positive(traj_doc.get('sample_period', defaults.sample_period),
                                 'trajectory.sample_period'))
     if trajectory.shape != 'none' and trajectory.length <= 0.0:
         raise ValueError('trajectory.length: must be positive')
@@ -219,11 +191,11 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
     metrics_doc = _mapping(document.get('metrics'), 'metrics', {
         'settle_time', 'tip_angle_deg', 'contact_force', 'contact_window'})
     metrics = Metrics(
-        settle_time=_number(metrics_doc.get('settle_time', 0.0), 'metrics.settle_time'),
-        tip_angle=math.radians(_positive(metrics_doc.get('tip_angle_deg', 45.0),
+        settle_time=finite(metrics_doc.get('settle_time', 0.0), 'metrics.settle_time'),
+        tip_angle=math.radians(positive(metrics_doc.get('tip_angle_deg', 45.0),
                                          'metrics.tip_angle_deg')),
-        contact_force=_positive(metrics_doc.get('contact_force', 1.0), 'metrics.contact_force'),
-        contact_window=_positive(metrics_doc.get('contact_window', 0.05),
+        contact_force=positive(metrics_doc.get('contact_force', 1.0), 'metrics.contact_force'),
+        contact_window=positive(metrics_doc.get('contact_window', 0.05),
                                  'metrics.contact_window'))
     parameters = _mapping(document.get('parameters'), 'parameters', set(NODES))
     for node, values in parameters.items():
@@ -233,7 +205,7 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
         raise ValueError(f'seed: expected a non-negative integer, got {seed!r}')
     return Scenario(
         name=name, description=str(document.get('description', '')).strip(),
-        duration=_positive(document.get('duration', 30.0), 'duration'), seed=seed,
+        duration=positive(document.get('duration', 30.0), 'duration'), seed=seed,
         terrain=terrain, start=start, trajectory=trajectory,
         posture_mode=_choice(posture_doc.get('mode', 'nominal'), POSTURE_MODES, 'posture.mode'),
         metrics=metrics, parameters={k: dict(v) for k, v in parameters.items()})

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from hylos_description.values import positive
+
 LEGS = ('fl', 'fr', 'rl', 'rr')
 JOINT_KINDS = ('alpha', 'beta', 'steer', 'wheel')
 JOINT_NAMES = tuple(f'{leg}_{kind}' for leg in LEGS for kind in JOINT_KINDS)
@@ -32,16 +34,6 @@ def _frozen(values, key: str, shape: tuple[int, ...]) -> np.ndarray:
         raise ValueError(f'{key}: values must be finite, got {array.tolist()}')
     array.setflags(write=False)
     return array
-
-
-def _positive(value, key: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f'{key}: expected a number, got {value!r}') from None
-    if not math.isfinite(number) or number <= 0.0:
-        raise ValueError(f'{key}: must be a positive finite number, got {value!r}')
-    return number
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,7 +74,7 @@ class Geometry:
         for key in ('lx', 'ly', 'l1', 'l2', 'wheel_radius', 'wheel_width', 'mass_platform',
                     'mass_link1', 'mass_link2', 'mass_wheel', 'leg_rate', 'wheel_rate',
                     'steer_rate', 'leg_effort', 'wheel_effort', 'steer_effort'):
-            object.__setattr__(self, key, _positive(getattr(self, key), key))
+            object.__setattr__(self, key, positive(getattr(self, key), key))
         for key in ('alpha_nominal', 'beta_nominal', 'alpha_min', 'alpha_max', 'beta_min',
                     'beta_max'):
             object.__setattr__(self, key, _frozen(getattr(self, key), key, (4,)))
