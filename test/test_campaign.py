@@ -13,7 +13,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from hylos_bringup.campaign_file import load_campaign, run_key, run_settings
+from hylos_bringup.campaign_file import campaign_dir, load_campaign, run_key, run_settings
 
 ROOT = Path(__file__).resolve().parents[1]
 CAMPAIGN = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'campaign'
@@ -126,3 +126,13 @@ def test_a_bad_campaign_file_is_one_line_of_error(tmp_path, changes, reason):
     assert len(lines) == 1 and lines[0].startswith('campaign: error: '), result.stderr
     assert reason in lines[0]
     assert not (tmp_path / 'out').exists()
+
+
+def test_every_shipped_campaign_loads_by_name():
+    """The files of config/campaigns are in the repository and valid (the README's
+    ``campaign standard``: 6 families x 5 levels x 3 seeds x 2 modes)."""
+    names = sorted(path.stem for path in campaign_dir().glob('*.yaml'))
+    assert 'standard' in names
+    for name in names:
+        assert load_campaign(name).size > 0, name
+    assert load_campaign('standard').size == 180
