@@ -24,6 +24,11 @@ class StampedBuffer:
     def clear(self) -> None:
         self._items.clear()
 
+    def discard(self, stamp: int) -> None:
+        """Remove the entry of ``stamp``, if any (a newer command replacing it)."""
+        self._items = deque((item for item in self._items if item[0] != stamp),
+                            maxlen=self._items.maxlen)
+
     @property
     def newest_stamp(self) -> int | None:
         return self._items[-1][0] if self._items else None

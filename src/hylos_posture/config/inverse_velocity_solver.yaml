@@ -126,6 +126,13 @@ inverse_velocity_solver:
     validation:
       bounds<>: [0.0, 100.0]
       gt<>: [0.0]
+  cmd_vel_unstamped:
+    type: bool
+    default_value: false
+    read_only: true
+    description: >-
+      also take plain geometry_msgs/Twist on cmd_vel_unstamped (teleop tools that cannot
+      stamp), like a zero-stamped cmd_vel (docs/teleop.md)
   controller_commands:
     type: bool
     default_value: true

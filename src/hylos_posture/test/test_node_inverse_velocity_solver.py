@@ -78,6 +78,7 @@ def test_cmd_vel_sync_out_of_step_after_a_time_out_until_it_answers_in_a_row():
     assert sync.select(20 * MS, 10 * MS, has_source=lambda: True).stale
     for k in range(2, 2 + CMD_VEL_RESYNC):
         assert not sync.in_step
+        sync.sensor(k * 10 * MS)       # an answer is stamped like the sensors it answers
         sync.receive(k * 10 * MS, np.zeros(3))
         assert sync.select((k + 1) * 10 * MS, k * 10 * MS, lambda: True).cmd_vel is not None
     assert sync.in_step
@@ -91,6 +92,74 @@ def test_cmd_vel_sync_zero_stamp_is_teleop_at_the_newest_sensor_stamp():
     assert sync.receive(0, np.array([0.3, 0.0, 0.0])) == 20 * MS   # replaces it
     np.testing.assert_array_equal(sync.buffer.find(20 * MS), [0.3, 0.0, 0.0])
     assert sync.receive(10 * MS, np.zeros(3)) is None               # out of order
+
+
+def test_cmd_vel_sync_teleop_is_filed_at_the_newest_sensor_stamp_and_the_newest_wins():
+    sync = CmdVelSync()
+    for k in range(4):
+        sync.sensor(k * 10 * MS)
+    wall = 1_765_000_000 * 1_000_000_000   # the sender's wall clock on a sim-time suite
+    for stamp, vx in ((0, 0.1), (wall, 0.2), (25 * MS, 0.3), (0, 0.4)):
+        assert not sync.is_answer(stamp)
+        assert sync.receive(stamp, np.array([vx, 0.0, 0.0])) == 30 * MS
+    assert len(sync.buffer) == 1 and sync.teleop_received == 4
+    choice = sync.select(40 * MS, 30 * MS, has_source=lambda: True)
+    np.testing.assert_array_equal(choice.cmd_vel, [0.4, 0.0, 0.0])
+
+
+def test_cmd_vel_sync_a_burst_never_makes_a_step_wait():
+    """One command per step or a burst of 1000: each step uses the newest command sent
+    during the step before, and no wait ever times out (the lock-step clock would stand
+    still); only t_2, on sim time from 0, waits for teleop's next command (its zero stamps
+    looked like repeats of a t_0 answer until then)."""
+    for per_step in (1, 10, 1000):
+        sync = CmdVelSync()
+        used = []
+        for k in range(30):
+            stamp = k * 10 * MS
+            sync.sensor(stamp)
+            choice = sync.select(stamp, stamp - 10 * MS if k else None, lambda: True)
+            burst = [0.05 * (k + 1) - 1e-4 * (per_step - 1 - j) for j in range(per_step)]
+            for vy in burst:
+                sync.receive(0, np.array([0.0, vy, 0.0]))
+            if choice.cmd_vel is None:
+                assert k == 2 and not sync.waiting, per_step
+                choice = sync.select(stamp, stamp - 10 * MS, lambda: True)
+            used.append(choice.cmd_vel[1])
+        assert not sync.in_step and not sync.waiting and sync.wait_timeouts == 0
+        assert used[4:] == pytest.approx([0.05 * k for k in range(4, 30)])
+
+
+def test_cmd_vel_sync_teleop_at_start_up_waits_only_on_the_sim_time_t0_answer():
+    """On sim time from 0 a zero stamp in the first steps may be the in-step source's
+    repeat of its t_0 answer: ignored, not teleop; after that it is teleop's."""
+    sync = CmdVelSync()
+    sync.sensor(0)
+    assert sync.receive(0, np.array([0.1, 0.0, 0.0])) == 0 and sync.is_answer(0)
+    sync.sensor(10 * MS)
+    assert sync.receive(0, np.array([0.9, 0.0, 0.0])) == 0          # a repeat: ignored
+    np.testing.assert_array_equal(sync.select(10 * MS, 0, lambda: True).cmd_vel,
+                                  [0.1, 0.0, 0.0])
+    sync.sensor(20 * MS)
+    assert sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel is None   # waits for t_1
+    sync.receive(0, np.array([0.2, 0.0, 0.0]))     # teleop: the wait ends, no time-out
+    assert not sync.in_step and not sync.waiting and sync.wait_timeouts == 0
+    assert sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel is not None
+
+
+def test_cmd_vel_sync_an_answer_wins_over_teleop_of_its_step():
+    sync = CmdVelSync()
+    for k in range(4):
+        sync.sensor(k * 10 * MS)
+    sync.receive(0, np.array([0.1, 0.0, 0.0]))
+    assert sync.receive(30 * MS, np.array([0.2, 0.0, 0.0])) == 30 * MS
+    sync.receive(0, np.array([0.3, 0.0, 0.0]))      # teleop after the answer: ignored
+    np.testing.assert_array_equal(sync.buffer.find(30 * MS), [0.2, 0.0, 0.0])
+    for k in range(4, 4 + CMD_VEL_RESYNC):
+        sync.sensor(k * 10 * MS)
+        sync.select(k * 10 * MS, (k - 1) * 10 * MS, lambda: True)
+        sync.receive(k * 10 * MS, np.zeros(3))
+    assert sync.in_step
 
 
 def nominal(gamma=None):

@@ -19,20 +19,21 @@ at most ``cmd_vel_wait`` of wall time (the lock-step clock stands still meanwhil
 time-out marks the source out of step (teleop, a dead controller: the newest cmd_vel
 before t_k is used from then on, without waiting) until it answers two steps in a row.
 
-A zero-stamped cmd_vel is teleop's and counts as received at the newest sensor stamp,
-except on sim time from 0 while the source is in step: there it is the answer to t_0 (its
-start-up repeats must not stand in for the cmd_vel of t_1).
+A cmd_vel stamped unlike every recent joint_states (zero, or the sender's clock) is
+teleop's (:class:`CmdVelSync`): it counts as received at the newest sensor stamp, the newest
+wins, and no step waits for it; plain Twist on ``cmd_vel_unstamped`` (parameter) is the same.
 
 Safety (docs/design.md): stale cmd_vel stops the horizontal motion; stale
 posture_rate or sensors stop everything (zero rates, steering held).
 """
 
 import sys
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, WrenchStamped
 from hylos_common.diagnostics import WARN, Diagnostics
 from hylos_common.messages import (
     QOS,
@@ -74,6 +75,8 @@ SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the 
 # Solves in a row that found the cmd_vel of their previous step before a source that timed
 # out counts as in step again (a 10 Hz teleop stamped with sim time never does).
 CMD_VEL_RESYNC = 2
+# joint_states stamps remembered to tell a cmd_vel that answers a step from teleop's.
+SENSOR_STAMPS = 16
 # Columns of joint_commands (JOINT_NAMES order) that carry a velocity / a position.
 _VELOCITY_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if not n.endswith('steer')])
 _STEER_COLUMNS = np.array([i for i, n in enumerate(JOINT_NAMES) if n.endswith('steer')])
@@ -223,7 +226,18 @@ class CmdVelSync:
     """Which cmd_vel the solve of t_k uses (module docstring): the one of the previous step
     while its source is in step, waited for; else the newest before t_k; zero when missing
     or stale. The wait is bounded in wall time by the adapter, which calls
-    :meth:`wait_expired` when the bound passes (sim time stands still meanwhile)."""
+    :meth:`wait_expired` when the bound passes (sim time stands still meanwhile).
+
+    Teleop rules (docs/teleop.md). A cmd_vel stamped like a recent joint_states (a source
+    in step answers the sensors of t_k with a cmd_vel stamped t_k) is an answer, filed
+    under its stamp. Any other stamp (zero, or the sender's own clock: a wall clock ahead
+    of sim time, a sim clock between two steps) is teleop's: filed at the newest sensor
+    stamp, where the newest command replaces the one before, so the choice never depends
+    on how many arrived within a step, and its stamp is never adopted as the newest.
+    Teleop never answers a step, so once it is heard past the start-up the source counts
+    as out of step: no step waits for it (a 1 kHz burst never stalls a lock-step step);
+    only answers of two steps in a row bring the wait back.
+    """
 
     def __init__(self):
         self.buffer = StampedBuffer()
@@ -232,8 +246,12 @@ class CmdVelSync:
         self.in_step = True         # the source answers the stamps we solve
         self.waiting = False
         self.wait_timeouts = 0
+        self.teleop_received = 0    # cmd_vel taken as teleop's (not an answer to a step)
         self.first_sensor = None    # stamps (ns) of the first and newest joint_states
         self.newest_sensor = None
+        self._sensors = deque(maxlen=SENSOR_STAMPS)   # recent joint_states stamps
+        self._answers = deque(maxlen=SENSOR_STAMPS)   # stamps answered by a cmd_vel
+        self._teleop_stamp = None   # where the newest teleop command is filed
         self._hits = 0
 
     def restart(self) -> None:
@@ -246,21 +264,53 @@ class CmdVelSync:
         self._hits = 0
 
     def sensor(self, stamp: int) -> None:
-        """Note a joint_states stamp (a zero-stamped cmd_vel counts as received then)."""
+        """Note a joint_states stamp (a teleop cmd_vel counts as received then)."""
         if self.first_sensor is None:
             self.first_sensor = stamp
+        if self.newest_sensor != stamp:
+            self._sensors.append(stamp)
         self.newest_sensor = stamp
+
+    def is_answer(self, stamp: int) -> bool:
+        """Whether a cmd_vel stamped ``stamp`` answers a step: stamped like a recent
+        joint_states, or any stamp before the first joint_states (nothing to tell teleop
+        by yet). A zero stamp answers t_0 on sim time from 0 only while the source is in
+        step and t_0 is still the newest step (its start-up repeats, which may arrive
+        after the sensors of t_1, are then repeats of the t_0 answer: ignored)."""
+        if self.first_sensor is None:
+            return stamp != 0
+        if stamp == 0:
+            return self.in_step and self.first_sensor == 0 and len(self._sensors) < 3
+        return stamp in self._sensors
 
     def receive(self, stamp: int, value: np.ndarray) -> int | None:
         """Store a cmd_vel; the stamp it is filed under, None when out of order."""
-        if stamp == 0 and not (self.in_step and self.first_sensor in (None, 0)):
-            # Teleop without a stamp: it counts as received at the newest sensor stamp. On
-            # sim time from 0, a source in step stamps t_0 with 0 (its repeats during the
-            # start-up hold can come after the sensors of t_1): that stamp is real.
-            stamp = self.newest_sensor if self.newest_sensor is not None else 0
-            if self.buffer.newest_stamp == stamp:
-                self.buffer.clear()
-        return stamp if self.buffer.add(stamp, value) else None
+        if self.is_answer(stamp):
+            if stamp == self._teleop_stamp:
+                self._drop_teleop()   # an answer wins over teleop filed at its stamp
+            if not self.buffer.add(stamp, value):
+                return None
+            self._answers.append(stamp)
+            return stamp
+        self.teleop_received += 1
+        if len(self._sensors) >= 3:
+            # Past the start-up (where a repeat of the t_0 answer still looks like this):
+            # teleop answers no step, so no step waits for it.
+            self.in_step = False
+            self.waiting = False
+            self._hits = 0
+        stamp = max(self.newest_sensor or 0, self.buffer.newest_stamp or 0)
+        if self.buffer.newest_stamp == stamp and stamp not in self._answers:
+            self._drop_teleop()   # the newest command wins
+        elif self.buffer.newest_stamp == stamp:
+            return stamp          # an answer of this step is there: it wins
+        self.buffer.add(stamp, value)
+        self._teleop_stamp = stamp
+        return stamp
+
+    def _drop_teleop(self) -> None:
+        self.buffer.discard(self._teleop_stamp)
+        self._teleop_stamp = None
 
     def select(self, stamp: int, previous: int | None, has_source: Callable[[], bool]
                ) -> CmdVelChoice:
@@ -268,14 +318,13 @@ class CmdVelSync:
         ``has_source()``: whether anybody publishes cmd_vel (asked only before a wait)."""
         entry = self.buffer.newest_before(stamp)
         if previous is not None and previous < stamp:
-            if entry is not None and entry[0] == previous:
+            if previous in self._answers:
                 self._hits += 1
                 if self._hits >= CMD_VEL_RESYNC:
                     self.in_step = True
             else:
                 self._hits = 0
-                if ((entry is None or entry[0] < previous) and self.in_step and self.wait
-                        and has_source()):
+                if self.in_step and self.wait and has_source():
                     start = not self.waiting
                     self.waiting = True
                     return CmdVelChoice(None, previous, start)
@@ -346,6 +395,9 @@ class InverseVelocitySolver(SuiteNode):
         # Its topic_name is the remapped, namespaced name: the one to count publishers on.
         self._cmd_vel_sub = self.create_subscription(TwistStamped, 'cmd_vel',
                                                      self._on_cmd_vel, QOS)
+        if self.params.values['cmd_vel_unstamped']:
+            self.create_subscription(Twist, 'cmd_vel_unstamped', self._on_cmd_vel_unstamped,
+                                     QOS)
         for i, leg in enumerate(LEGS):
             self.create_subscription(WrenchStamped, f'contact_forces/{leg}',
                                      lambda msg, i=i: self._on_force(i, msg), QOS)
@@ -455,18 +507,26 @@ class InverseVelocitySolver(SuiteNode):
             self._process()
 
     def _on_cmd_vel(self, msg: TwistStamped) -> None:
-        t = msg.twist
+        self._receive_cmd_vel(stamp_ns(msg.header.stamp), msg.twist)
+
+    def _on_cmd_vel_unstamped(self, msg: Twist) -> None:
+        self._receive_cmd_vel(0, msg)   # teleop's, like a zero stamp
+
+    def _receive_cmd_vel(self, stamp: int, t: Twist) -> None:
         value = np.array([t.linear.x, t.linear.y, t.angular.z])
         if not np.isfinite(value).all():
             self.diagnostics.reject('bad_cmd_vel', 'non-finite')
             return
-        stamp = stamp_ns(msg.header.stamp)
-        if self._window.ahead(stamp, 'cmd_vel'):
+        sync = self.cmd_vel_sync
+        # Only an answer's stamp is adopted; teleop's is replaced by the sensors' time.
+        if sync.is_answer(stamp) and self._window.ahead(stamp, 'cmd_vel'):
             return
-        if self.cmd_vel_sync.receive(stamp, value) is None:
+        waiting = sync.waiting
+        if sync.receive(stamp, value) is None:
             self.diagnostics.reject('out_of_order', f'cmd_vel stamp {stamp} ns')
             return
-        if self.cmd_vel_sync.waiting:
+        self.diagnostics.values['cmd_vel_teleop'] = sync.teleop_received
+        if waiting:
             self._process()
 
     def _on_posture_rate(self, msg: JointState) -> None:
