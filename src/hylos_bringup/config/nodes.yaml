@@ -57,6 +57,7 @@ inverse_velocity_solver:
     lift_delay: 0.02                  # s below the share before a wheel counts as lifted
     lift_acceleration: 2.0            # m/s^2, ramp of the lifted wheel's speed
     controller_commands: true         # also the ros2_control style */commands topics
+    steer_before_drive: true          # hold the wheels while the steering changes mode
     cmd_vel_unstamped: false          # also plain Twist on cmd_vel_unstamped (teleop)
 sim_bridge:
   # Node-specific entries win over `-p name:=value` (rcl applies `-p` as `/**`), so the

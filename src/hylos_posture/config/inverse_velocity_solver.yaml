@@ -126,6 +126,13 @@ inverse_velocity_solver:
     validation:
       bounds<>: [0.0, 100.0]
       gt<>: [0.0]
+  steer_before_drive:
+    type: bool
+    default_value: true
+    description: >-
+      scale the horizontal command down while the measured steering is far from the
+      commanded one: a change of mode re-steers before the wheels drive
+      (hylos_posture.model.locomotion, docs/teleop.md)
   cmd_vel_unstamped:
     type: bool
     default_value: false

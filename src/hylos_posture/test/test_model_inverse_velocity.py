@@ -200,3 +200,46 @@ def test_steering_axes_point_up_at_nominal():
     c = Configuration.nominal(GEOMETRY)
     np.testing.assert_allclose(steering_axes(c.alpha, c.beta), np.tile([0, 0, 1.0], (4, 1)),
                                atol=1e-15)
+
+
+@pytest.mark.parametrize('noise', [-1e-4, 0.0, 1e-4])
+def test_crab_90_from_straight_takes_the_forward_branch_whatever_the_noise(noise):
+    """Both roots (+-pi/2) lie in the steering range and are equally near gamma = 0: the
+    hysteresis makes the forward one win, not the sign of a noise."""
+    c = Configuration.nominal(GEOMETRY)
+    solution = solve_inverse_velocity(GEOMETRY, c, xi(rho=(noise, 0.1, 0)),
+                                      branch_reference=np.zeros(4))
+    np.testing.assert_allclose(solution.gamma, np.pi / 2, atol=2e-3)
+    assert np.all(solution.u.reshape(4, 3)[:, 2] > 0.0)
+
+
+@pytest.mark.parametrize('start', [np.pi / 2, -np.pi / 2])
+def test_steady_crab_90_never_flips_branch_with_a_jittering_command(start):
+    """A steady 90 deg crab whose direction jitters by +-3 deg (noise, yaw corrections):
+    fed back through the last command, every leg stays on the branch it started on."""
+    rng = np.random.default_rng(7)
+    reference = np.full(4, start)
+    c = Configuration.nominal(GEOMETRY).with_gamma(reference)
+    for _ in range(200):
+        heading = np.pi / 2 + rng.uniform(-0.05, 0.05)
+        command = xi(rho=(0.05 * np.cos(heading), 0.05 * np.sin(heading),
+                          rng.uniform(-0.01, 0.01)))
+        solution = solve_inverse_velocity(GEOMETRY, c, command, branch_reference=reference)
+        assert solution.success, solution.reason
+        np.testing.assert_array_less(np.abs(solution.gamma - start), 0.2)
+        assert np.all(np.sign(solution.u.reshape(4, 3)[:, 2]) == np.sign(start))
+        reference = solution.gamma
+        c = c.with_gamma(rng.uniform(-0.02, 0.02, 4) + solution.gamma)   # steering lag
+
+
+def test_spot_turn_steering_is_tangent_and_unique_in_the_range():
+    """A spot turn steers each wheel across its radius from G; only one root of the
+    lateral row lies in the steering range, so no reference can flip it."""
+    c = Configuration.nominal(GEOMETRY)
+    turns = [solve_inverse_velocity(GEOMETRY, c, xi(phi=(0, 0, 0.3)),
+                                    branch_reference=np.full(4, g)) for g in (-1.7, 0, 1.7)]
+    for solution in turns[1:]:
+        np.testing.assert_allclose(solution.gamma, turns[0].gamma, atol=1e-9)
+    hip_x, hip_y = GEOMETRY.lx / 2 + GEOMETRY.l1, GEOMETRY.ly / 2
+    expected = np.arctan(hip_x / hip_y)
+    np.testing.assert_allclose(np.abs(turns[0].gamma), expected, atol=0.02)

@@ -184,6 +184,7 @@ def test_forward_speed_gives_wheel_rates_v_over_r():
 
 def test_yaw_rate_gives_tangent_steering():
     core = InverseVelocitySolverCore(GEOMETRY)
+    core.align_steering = False   # the steering solve alone (gamma = 0 is not fed back)
     command = core.solve(nominal(), NORMAL, np.array([0.0, 0.0, 0.2]), np.zeros(7))
     points = ESTIMATE.contact_points
     heading = np.column_stack((np.cos(command.gamma), np.sin(command.gamma)))
@@ -282,11 +283,13 @@ def test_force_error_is_low_passed_over_the_stamps_and_restarts():
 @contextmanager
 def solver_rig(*parameters):
     """A solver node (``parameters`` on top of its defaults) and a probe publishing its
-    inputs, in one fresh Context."""
+    inputs, in one fresh Context. The probe's steering does not follow the commands, so
+    the re-steering hold is off unless a test turns it on."""
     ctx = Context()
     rclpy.init(context=ctx)
     node = InverseVelocitySolver(context=ctx, parameter_overrides=[
-        Parameter('use_sim_time', value=True), *parameters])
+        Parameter('use_sim_time', value=True), Parameter('steer_before_drive', value=False),
+        *parameters])
     probe_node = rclpy.create_node('probe', context=ctx)
     probe = RobotProbe(probe_node, GEOMETRY)
     executor = SingleThreadedExecutor(context=ctx)

@@ -15,8 +15,13 @@ command u = (alpha_dot, beta_dot, omega) per leg (12,) and the steering angles g
   y_i . V_i = 0, V_i the contact-point velocity without the spin term; with
   y_i = cos g e1 + sin g e2 (e1 = y_p, e2 = a_i x y_p) it gives
   tan g = -(e1 . V)/(e2 . V). Of the two roots (g, g + pi) the one in the steering range
-  nearest the current gamma is taken; the wheel rate flips with it through t_i. The
-  printed mu_i of eq. 33 is not used (docs/design.md, Conventions).
+  nearest the branch reference (the last commanded gamma, else the current one) is
+  taken; the wheel rate flips with it through t_i. Near 90 deg of crab both roots lie in
+  the range, and a reversed root (the wheel rolling backwards) must be nearer by
+  ``branch_hysteresis`` to be taken: a steady command never flips the wheels between
+  branches, and from a reference midway (straight ahead, 90 deg crab asked) the forward
+  root wins whatever the noise. The printed mu_i of eq. 33 is not used (docs/design.md,
+  Conventions).
 - The rim contact point and t_i depend on gamma, so (u, gamma) is iterated to a fixed
   point: solve u given gamma, then gamma given u, until gamma stops moving.
 
@@ -130,7 +135,9 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
     (sab, cab, rx, ry, rz, dax, daz, dbx, dbz, nx, ny, nz, e_dot, s_n, current) = leg
     vx, vy, vz = v
     wx, wy, wz = w
-    damping2, threshold2, low, high, hold_speed, tolerance, max_evaluations = options
+    (damping2, threshold2, low, high, hold_speed, tolerance, max_evaluations,
+     hysteresis) = options
+    current, reference = current
     # n in the steering basis e1 = y_p, e2 = a x y_p = (sab, 0, -cab), a = -(cab, 0, sab).
     n2 = nx * sab - nz * cab
     n3 = -(nx * cab + nz * sab)
@@ -187,14 +194,19 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
                 cax, caz, cbx, cbz, k11, k12, damped)
 
     def branch(e1v, e2v):
-        """Root of the lateral row with V frozen, in the steering range, nearest current."""
+        """Root of the lateral row with V frozen, in the steering range, nearest the
+        reference; a reversed root (heading h = sin g e1 - cos g e2 against V) pays
+        ``hysteresis``."""
         root = math.atan2(-e1v, e2v)
-        best = None
+        best = cost = None
         for turn in (-2, -1, 0, 1, 2):
             candidate = root + turn * math.pi
-            if low <= candidate <= high and (best is None or
-                                              abs(candidate - current) < abs(best - current)):
-                best = candidate
+            if not low <= candidate <= high:
+                continue
+            reversed_ = math.sin(candidate) * e1v - math.cos(candidate) * e2v < 0.0
+            candidate_cost = abs(candidate - reference) + (hysteresis if reversed_ else 0.0)
+            if best is None or candidate_cost < cost:
+                best, cost = candidate, candidate_cost
         return (best, True) if best is not None else (min(max(root, low), high), False)
 
     gamma, state = current, evaluate(current)
@@ -220,7 +232,7 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
         if abs(state[0]) > tolerance:
             # The fixed point does not contract (a leaning wheel at a low contact speed,
             # where V turns with gamma): bracket the roots over the range instead.
-            gamma, state, reachable, spent = _bracketed_root(evaluate, low, high, current,
+            gamma, state, reachable, spent = _bracketed_root(evaluate, low, high, reference,
                                                              tolerance)
             evaluations += spent
     (_, _, _, ad, bd, big_x, big_y, big_z, nh, dn, hx, hz, sg, cax, caz, cbx, cbz,
@@ -302,13 +314,19 @@ def _block_eigen_range(tca: float, tcb: float, k11: float, k12: float, dax: floa
 
 
 _U_COLUMNS = (0, 1, 3, 4, 5, 7, 8, 9, 11, 12, 13, 15)
+# rad: how much nearer the reference a reversed steering root must be to be taken. Larger
+# than the steering noise and the step-to-step drift of a steady command's root, far
+# below the pi between the two branches.
+BRANCH_HYSTERESIS = 0.3
 
 
 def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
                            damping: float = 0.01, singular_threshold: float = 0.02,
                            exact: bool = True, hold_speed: float = 1e-4,
                            limit: bool = True, normal_slip=None, max_iterations: int = 12,
-                           tolerance: float = 1e-11) -> InverseVelocitySolution:
+                           tolerance: float = 1e-11, branch_reference=None,
+                           branch_hysteresis: float = BRANCH_HYSTERESIS
+                           ) -> InverseVelocitySolution:
     """u = -(J~^-1 L~) xi_dot (eq. 31) and gamma from l_i . v_s = 0 (eq. 32).
 
     xi_dot (10,) = (rho_dot in the yaw-aligned world frame, phi_dot, e_dot).
@@ -318,6 +336,9 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
     current gamma is held (tan gamma is 0/0 there). The gamma fixed point stops when the
     lateral slip is below tolerance (m/s); a leg still slipping after max_iterations
     evaluations falls back to bracketing the roots over the steering range.
+    branch_reference (4,): the gamma each leg's steering branch is chosen near (the last
+    command; None: the current gamma), branch_hysteresis (rad) what a reversed root
+    must be nearer by (module docstring).
     With limit, the whole xi_dot (and s_n) is scaled so that every |u| stays within the
     rate limits of the geometry. Raises ValueError only for wrong shapes; bad numbers or
     a degenerate wheel return u = 0, the current gamma, success False and a reason.
@@ -340,19 +361,24 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
     v, w = _platform_twist(c.roll, c.pitch, xi)
     l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
     options = (damping * damping, singular_threshold * singular_threshold,
-               geometry.steer_min, geometry.steer_max, hold_speed, tolerance, max_iterations)
+               geometry.steer_min, geometry.steer_max, hold_speed, tolerance, max_iterations,
+               branch_hysteresis)
+    references = (c.gamma if branch_reference is None else
+                  np.asarray(branch_reference, dtype=float)).tolist()
     hips = geometry.hips.tolist()
     normals = c.normals.tolist()
     legs = []
     try:
         for i, (alpha, beta, current) in enumerate(zip(c.alpha.tolist(), c.beta.tolist(),
                                                        c.gamma.tolist(), strict=True)):
+            if not math.isfinite(references[i]):
+                raise FloatingPointError('non-finite branch reference')
             sa, ca = math.sin(alpha), math.cos(alpha)
             sab, cab = math.sin(alpha + beta), math.cos(alpha + beta)
             nx, ny, nz = normals[i]
             leg = (sab, cab, hips[i][0] + l1 * ca + l2 * cab, hips[i][1], l1 * sa + l2 * sab,
                    -(l1 * sa + l2 * sab), l1 * ca + l2 * cab, -l2 * sab, l2 * cab,
-                   nx, ny, nz, xi[6 + i], slips[i], current)
+                   nx, ny, nz, xi[6 + i], slips[i], (current, references[i]))
             legs.append(_solve_leg(leg, v, w, radius, exact, options))
     except (FloatingPointError, ZeroDivisionError) as error:
         return _failure(c, str(error))

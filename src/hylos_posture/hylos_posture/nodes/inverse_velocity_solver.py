@@ -62,6 +62,7 @@ from hylos_posture.model.control import (
 )
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.locomotion import steering_alignment
 from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.nodes.common import StampWindow, store_contact_force, store_contact_plane
@@ -93,6 +94,7 @@ class JointCommand:
     scale: float = 1.0
     residual: float = 0.0
     condition_number: float = 1.0
+    alignment: float = 1.0   # factor on the horizontal command while re-steering
 
 
 class InverseVelocitySolverCore:
@@ -117,9 +119,11 @@ class InverseVelocitySolverCore:
         self.lift_delay = 0.02
         self.lift_acceleration = 2.0
         self.force_time_constant = 0.0
+        self.align_steering = True   # re-steer before the wheels drive (model.locomotion)
         self._f0_cache = None
         self._force_error = None    # (stamp ns, low-passed f_n - f_0)
         self._lifted_since = np.full(4, -1, dtype=np.int64)   # stamp ns, -1: on the ground
+        self._gamma_command = None  # the last solved steering: the branch reference
 
     def filtered_force_error(self, stamp: int | None, error: np.ndarray) -> np.ndarray:
         """f_n - f_0 low-passed with ``force_time_constant`` over the stamps (one update
@@ -202,14 +206,26 @@ class InverseVelocitySolverCore:
                         self.lift_speed, self.lift_acceleration * airborne))
         else:
             self.reset_force_filter()
-        kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
+        kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed,
+                  'branch_reference': self._gamma_command}
         if s_n is not None:
             kwargs['normal_slip'] = s_n
         solution = solve_inverse_velocity(self.geometry, configuration, xi_dot, **kwargs)
-        return JointCommand(np.asarray(solution.u, float), np.asarray(solution.gamma, float),
+        gamma = np.asarray(solution.gamma, float)
+        alignment = steering_alignment(gamma, configuration.gamma) if (
+            self.align_steering and solution.success) else 1.0
+        if alignment < 1.0:
+            # Re-steering to a new mode: steer to the full command's angles, drive the
+            # wheels at the scaled one (model.locomotion).
+            xi_dot = state_velocity(configuration, plane_normal, alignment * cmd_vel[:2],
+                                    alignment * float(cmd_vel[2]), pi_dot)
+            solution = solve_inverse_velocity(self.geometry, configuration, xi_dot, **kwargs)
+        if solution.success:
+            self._gamma_command = gamma
+        return JointCommand(np.asarray(solution.u, float), gamma,
                             bool(solution.success), str(solution.reason),
                             float(solution.scale), float(solution.residual),
-                            float(solution.condition_number))
+                            float(solution.condition_number), alignment)
 
 
 @dataclass(frozen=True)
@@ -410,6 +426,7 @@ class InverseVelocitySolver(SuiteNode):
         core.damping = float(values['damping'])
         core.hold_speed = float(values['hold_speed'])
         core.exact = bool(values['exact_model'])
+        core.align_steering = bool(values['steer_before_drive'])
         core.contact_force_gain = float(values['contact_force_gain'])
         core.contact_force_form = str(values['contact_force_form'])
         core.force_time_constant = float(values['contact_force_time_constant'])
