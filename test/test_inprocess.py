@@ -32,3 +32,14 @@ def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration):
     assert not differing
     assert {p.name for p in folder.glob('*.png')} >= {'attitude.png', 'trajectory.png'}
     assert (folder / 'timeseries.csv').is_file()
+
+
+def test_the_solver_core_is_configured_as_the_node_configures_it():
+    """The in-process solver takes every setting through the core's own ``configure``
+    (the node's path), a scenario's overrides included: step_up lifts wheels."""
+    scenario = load_scenario('step_up')
+    values = inprocess.node_values(scenario)
+    solver = inprocess.Pipeline(values, inprocess.reference_path(scenario)).solver
+    assert solver.lift_load_fraction == 0.25
+    assert solver.align_steering is values['inverse_velocity_solver']['steer_before_drive']
+    assert solver.lift_delay == float(values['inverse_velocity_solver']['lift_delay'])

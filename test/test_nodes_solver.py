@@ -67,9 +67,20 @@ def ready(rig):
     raise AssertionError('the solver never used our cmd_vel\n' + rig.log_tails())
 
 
+def steering_not_fed_back(folder):
+    """A later --params-file turning the re-steering hold off (docs/teleop.md): the
+    probe's steering does not follow the commands."""
+    path = folder / 'steering.yaml'
+    path.write_text('inverse_velocity_solver:\n  ros__parameters:\n'
+                    '    steer_before_drive: false\n')
+    return ['--params-file', str(path)]
+
+
 @pytest.fixture(scope='module')
 def rig(tmp_path_factory):
-    with ProbeRig(['inverse_velocity_solver'], tmp_path_factory.mktemp('solver')) as rig:
+    folder = tmp_path_factory.mktemp('solver')
+    with ProbeRig(['inverse_velocity_solver'], folder,
+                  extra_args=steering_not_fed_back(folder)) as rig:
         yield ready(rig)
 
 

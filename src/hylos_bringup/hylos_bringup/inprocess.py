@@ -138,13 +138,7 @@ class Pipeline:
         self.trajectory.set_path(path)
         p = values['inverse_velocity_solver']
         self.solver = InverseVelocitySolverCore(geometry)
-        self.solver.damping = float(p['damping'])
-        self.solver.hold_speed = float(p['hold_speed'])
-        self.solver.exact = bool(p['exact_model'])
-        self.solver.contact_force_gain = float(p['contact_force_gain'])
-        self.solver.contact_force_form = str(p['contact_force_form'])
-        self.solver.force_time_constant = float(p['contact_force_time_constant'])
-        self.solver.max_normal_speed = float(p['max_normal_speed'])
+        self.solver.configure(p)
         self.cmd_vel_timeout = int(float(p['cmd_vel_timeout']) * 1e9)
         self.cmd_vel = None            # (stamp ns, value) of the newest cmd_vel
         self.odometry_job = None

@@ -103,6 +103,7 @@ def test_cmd_vel_sync_teleop_is_filed_at_the_newest_sensor_stamp_and_the_newest_
         assert not sync.is_answer(stamp)
         assert sync.receive(stamp, np.array([vx, 0.0, 0.0])) == 30 * MS
     assert len(sync.buffer) == 1 and sync.teleop_received == 4
+    assert sync.is_answer(30 * MS) and sync.is_answer(40 * MS)   # a step on its way
     choice = sync.select(40 * MS, 30 * MS, has_source=lambda: True)
     np.testing.assert_array_equal(choice.cmd_vel, [0.4, 0.0, 0.0])
 

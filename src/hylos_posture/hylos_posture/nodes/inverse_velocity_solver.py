@@ -125,6 +125,22 @@ class InverseVelocitySolverCore:
         self._lifted_since = np.full(4, -1, dtype=np.int64)   # stamp ns, -1: on the ground
         self._gamma_command = None  # the last solved steering: the branch reference
 
+    def configure(self, values: dict) -> None:
+        """The solve's settings from the node's parameter values (its spec's names): one
+        place, so the in-process transport (hylos_bringup.inprocess) solves as the node."""
+        self.damping = float(values['damping'])
+        self.hold_speed = float(values['hold_speed'])
+        self.exact = bool(values['exact_model'])
+        self.align_steering = bool(values['steer_before_drive'])
+        self.contact_force_gain = float(values['contact_force_gain'])
+        self.contact_force_form = str(values['contact_force_form'])
+        self.force_time_constant = float(values['contact_force_time_constant'])
+        self.max_normal_speed = float(values['max_normal_speed'])
+        self.lift_load_fraction = float(values['lift_load_fraction'])
+        self.lift_speed = float(values['lift_speed'])
+        self.lift_delay = float(values['lift_delay'])
+        self.lift_acceleration = float(values['lift_acceleration'])
+
     def filtered_force_error(self, stamp: int | None, error: np.ndarray) -> np.ndarray:
         """f_n - f_0 low-passed with ``force_time_constant`` over the stamps (one update
         per solved stamp). The contact answers a leg velocity at once (contact damping,
@@ -246,8 +262,8 @@ class CmdVelSync:
 
     Teleop rules (docs/teleop.md). A cmd_vel stamped like a recent joint_states (a source
     in step answers the sensors of t_k with a cmd_vel stamped t_k) is an answer, filed
-    under its stamp. Any other stamp (zero, or the sender's own clock: a wall clock ahead
-    of sim time, a sim clock between two steps) is teleop's: filed at the newest sensor
+    under its stamp. Any other stamp (zero, an old one, or the sender's own clock: a wall
+    clock far ahead of sim time) is teleop's: filed at the newest sensor
     stamp, where the newest command replaces the one before, so the choice never depends
     on how many arrived within a step, and its stamp is never adopted as the newest.
     Teleop never answers a step, so once it is heard past the start-up the source counts
@@ -289,15 +305,16 @@ class CmdVelSync:
 
     def is_answer(self, stamp: int) -> bool:
         """Whether a cmd_vel stamped ``stamp`` answers a step: stamped like a recent
-        joint_states, or any stamp before the first joint_states (nothing to tell teleop
-        by yet). A zero stamp answers t_0 on sim time from 0 only while the source is in
-        step and t_0 is still the newest step (its start-up repeats, which may arrive
-        after the sensors of t_1, are then repeats of the t_0 answer: ignored)."""
+        joint_states or a little ahead of the newest (a step whose sensors are still on
+        their way; at most ``timeout``), or any stamp before the first joint_states
+        (nothing to tell teleop by yet). A zero stamp answers t_0 on sim time from 0 only
+        in the first steps while the source is in step (its start-up repeats, which may
+        arrive after the sensors of t_1, are repeats of the t_0 answer: ignored)."""
         if self.first_sensor is None:
             return stamp != 0
         if stamp == 0:
             return self.in_step and self.first_sensor == 0 and len(self._sensors) < 3
-        return stamp in self._sensors
+        return stamp in self._sensors or 0 < stamp - self.newest_sensor <= self.timeout
 
     def receive(self, stamp: int, value: np.ndarray) -> int | None:
         """Store a cmd_vel; the stamp it is filed under, None when out of order."""
@@ -334,13 +351,14 @@ class CmdVelSync:
         ``has_source()``: whether anybody publishes cmd_vel (asked only before a wait)."""
         entry = self.buffer.newest_before(stamp)
         if previous is not None and previous < stamp:
-            if previous in self._answers:
+            if entry is not None and entry[0] == previous and previous in self._answers:
                 self._hits += 1
                 if self._hits >= CMD_VEL_RESYNC:
                     self.in_step = True
             else:
                 self._hits = 0
-                if self.in_step and self.wait and has_source():
+                if ((entry is None or entry[0] < previous) and self.in_step and self.wait
+                        and has_source()):
                     start = not self.waiting
                     self.waiting = True
                     return CmdVelChoice(None, previous, start)
@@ -422,19 +440,7 @@ class InverseVelocitySolver(SuiteNode):
         self.diagnostics.values['solved'] = 0
 
     def _apply_parameters(self, values: dict) -> None:
-        core = self.core
-        core.damping = float(values['damping'])
-        core.hold_speed = float(values['hold_speed'])
-        core.exact = bool(values['exact_model'])
-        core.align_steering = bool(values['steer_before_drive'])
-        core.contact_force_gain = float(values['contact_force_gain'])
-        core.contact_force_form = str(values['contact_force_form'])
-        core.force_time_constant = float(values['contact_force_time_constant'])
-        core.max_normal_speed = float(values['max_normal_speed'])
-        core.lift_load_fraction = float(values['lift_load_fraction'])
-        core.lift_speed = float(values['lift_speed'])
-        core.lift_delay = float(values['lift_delay'])
-        core.lift_acceleration = float(values['lift_acceleration'])
+        self.core.configure(values)
         self.cmd_vel_sync.timeout = int(float(values['cmd_vel_timeout']) * 1e9)
         self._rate_timeout = int(float(values['posture_rate_timeout']) * 1e9)
         self._sensor_timeout = int(float(values['sensor_timeout']) * 1e9)
