@@ -349,6 +349,11 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
     summary['final_heading_error_deg'] = float(np.degrees(
         math.remainder(columns['gt_yaw'][-1] - reference.yaw[-1], 2 * math.pi)))
     summary['trajectory_end_time_s'] = trajectory_end_time(scenario.trajectory)
+    if scenario.trajectory.shape == 'segments':
+        summary.update(metrics.locomotion_figures(
+            t, position, columns['gt_yaw'],
+            np.column_stack([columns[f'steer_cmd_{leg}'] for leg in LEGS]),
+            scenario.trajectory.segments, scenario.trajectory.start_time))
     odom_ok = np.all(np.isfinite([columns['odom_x'], columns['odom_y']]), axis=0)
     if np.count_nonzero(odom_ok) >= 2:
         summary.update(metrics.odometry_drift(
@@ -377,6 +382,8 @@ def _windows(summary: dict, start: float, end: float, from_settle: list, path_st
         'from_trajectory_start': ([max(start, min(path_start, end)), end],
                                   ('cross_track_',)),
         'last_sample': ([end, end], ('final_',)),
+        'by_segment': ([max(start, min(path_start, end)), end],
+                       ('crab_', 'spot_turn_', 'steering_flips')),
     }
     if odometry_t is not None:
         groups['odometry'] = ([float(odometry_t[0]), float(odometry_t[-1])],

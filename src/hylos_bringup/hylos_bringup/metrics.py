@@ -199,3 +199,63 @@ def margin_recovery(t: np.ndarray, margin: np.ndarray, all_in_contact: np.ndarra
         after = np.flatnonzero(recovered & (t >= start))
         times.append(float((t[after[0]] if after.size else t[-1]) - start))
     return {'margin_recovery_max_s': max(times, default=0.0), 'contact_returns': len(times)}
+
+
+# rad: a commanded steering step this large within one control step, while the command
+# is steady, is a branch flip (gamma to gamma +- pi); a re-steer to a new mode can swing
+# up to 154 deg, so only steady windows count.
+FLIP_STEP = 0.75 * math.pi
+# s after the start of a segment before its command counts as steady (the re-steering).
+RESTEER_TIME = 1.0
+
+
+def locomotion_figures(t: np.ndarray, xy: np.ndarray, yaw: np.ndarray,
+                       steer_cmd: np.ndarray, segments, start_time: float) -> dict:
+    """The locomotion modes' figures (docs/teleop.md) of a ``segments`` trajectory, from
+    ground truth. Each crab (vy != 0, no yaw rate) and spot turn (yaw rate alone) is judged
+    from its start to the start of the next segment that moves, so that a closed loop may
+    make up its re-steering time during a pause: the distance along the commanded
+    direction (in the heading at its start) against speed x duration and the largest yaw
+    drift (crab); the turned angle against yaw rate x duration and the largest distance of
+    G from where it started (spot turn). The worst over the segments of each kind (empty
+    without one), and the branch flips (:data:`FLIP_STEP`) over the steady windows of the
+    segments that move (a pause commands nothing to steer for: a closed loop's
+    millimetre corrections there are issue 8's low-speed steering)."""
+    t, xy, yaw = np.asarray(t, float), np.asarray(xy, float), np.unwrap(np.asarray(yaw, float))
+    steer_cmd = np.asarray(steer_cmd, float)
+    bounds = start_time + np.concatenate(([0.0], np.cumsum([s[3] for s in segments])))
+    ends = list(bounds[1:])
+    for k in range(len(segments) - 2, -1, -1):   # a pause belongs to the motion before it
+        if not any(segments[k + 1][:3]):
+            ends[k] = ends[k + 1]
+    crab, turn, flips = [], [], 0
+    for (vx, vy, wz, duration), t0, t1, end in zip(segments, bounds[:-1], bounds[1:], ends,
+                                                   strict=True):
+        window = (t >= t0) & (t <= end)
+        if np.count_nonzero(window) < 2:
+            continue
+        first = np.flatnonzero(window)[0]
+        steady = np.flatnonzero((t >= t0 + RESTEER_TIME) & (t <= t1))
+        if steady.size >= 2 and any((vx, vy, wz)):
+            steps = np.abs(np.diff(steer_cmd[steady], axis=0))
+            flips += int(np.count_nonzero(np.max(steps, axis=1) > FLIP_STEP))
+        if wz == 0.0 and vy != 0.0:
+            heading = yaw[first] + math.atan2(vy, vx)
+            along = (xy[window] - xy[first]) @ np.array([math.cos(heading), math.sin(heading)])
+            crab.append((float(along[-1]), math.hypot(vx, vy) * duration,
+                         float(np.max(np.abs(yaw[window] - yaw[first])))))
+        elif vx == 0.0 and vy == 0.0 and wz != 0.0:
+            turn.append((float(yaw[window][-1] - yaw[first]), wz * duration,
+                         float(np.max(np.linalg.norm(xy[window] - xy[first], axis=1)))))
+    out = {'steering_flips': flips}
+    if crab:
+        worst = min(crab, key=lambda c: c[0] / c[1])
+        out.update({'crab_distance_m': worst[0], 'crab_commanded_m': worst[1],
+                    'crab_ratio': worst[0] / worst[1],
+                    'crab_yaw_drift_deg': math.degrees(max(c[2] for c in crab))})
+    if turn:
+        worst = min(turn, key=lambda c: c[0] / c[1])
+        out.update({'spot_turn_rad': worst[0], 'spot_turn_commanded_rad': worst[1],
+                    'spot_turn_ratio': worst[0] / worst[1],
+                    'spot_turn_centre_drift_m': max(c[2] for c in turn)})
+    return out

@@ -20,7 +20,8 @@ from hylos_bringup.config import config_path, resolve_named_file
 
 TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'step', 'pothole', 'heightmap',
             'family')
-SHAPES = ('straight', 's_curve', 'none')
+SHAPES = ('straight', 's_curve', 'segments', 'none')
+SEGMENT_KEYS = ('vx', 'vy', 'yaw_rate', 'duration')
 POSTURE_MODES = ('nominal', 'slope', 'off', 'commanded')
 TRAJECTORY_MODES = ('open_loop', 'closed_loop')
 NODES = ('sim_bridge', 'state_estimator', 'posture_controller', 'trajectory_controller',
@@ -57,6 +58,10 @@ class Trajectory:
     ``amplitude`` metres across it over ``length`` metres along it (the heading follows the
     tangent), like the curved path of the paper's Fig. 17-18; ``none`` stands still.
     The motion starts at ``start_time`` (sim seconds) and ramps the speed over ``ramp``.
+    ``segments`` is a list of twists held for a time, ``{vx, vy, yaw_rate, duration}``
+    (m/s in the yaw-aligned frame, rad/s, s), integrated into the path from
+    ``start_time`` on (no ramp): crab (vy, with or without vx, at a fixed heading), spot
+    turn (yaw_rate alone), arcs (vx with yaw_rate) and pauses (all zero) in any order.
     """
 
     shape: str = 'straight'
@@ -67,6 +72,7 @@ class Trajectory:
     ramp: float = 0.5
     controller: str = 'open_loop'
     sample_period: float = 0.1
+    segments: tuple = ()   # of (vx, vy, yaw_rate, duration), shape ``segments`` only
 
 
 @dataclass(frozen=True)
@@ -139,6 +145,19 @@ def _mapping(value, key: str, allowed: set[str] | None = None) -> dict:
     return value
 
 
+def _segments(value) -> tuple:
+    """trajectory.segments: a list of {vx, vy, yaw_rate, duration} (missing rates are 0)."""
+    if not isinstance(value, list | tuple):
+        raise ValueError(f'trajectory.segments: expected a list, got {value!r}')
+    out = []
+    for k, item in enumerate(value):
+        key = f'trajectory.segments[{k}]'
+        item = _mapping(item, key, set(SEGMENT_KEYS))
+        rates = tuple(finite(item.get(name, 0.0), f'{key}.{name}') for name in SEGMENT_KEYS[:3])
+        out.append((*rates, positive(item.get('duration'), f'{key}.duration')))
+    return tuple(out)
+
+
 def resolve_scenario_path(name_or_path: str) -> Path:
     """A scenario name from config/scenarios, or a path to a YAML file."""
     return resolve_named_file(name_or_path, scenario_dir(), 'scenario')
@@ -182,8 +201,11 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
         controller=_choice(traj_doc.get('controller', defaults.controller), TRAJECTORY_MODES,
                            'trajectory.controller'),
         sample_period=positive(traj_doc.get('sample_period', defaults.sample_period),
-                                'trajectory.sample_period'))
-    if trajectory.shape != 'none' and trajectory.length <= 0.0:
+                                'trajectory.sample_period'),
+        segments=_segments(traj_doc.get('segments', ())))
+    if (trajectory.shape == 'segments') != bool(trajectory.segments):
+        raise ValueError('trajectory.segments: needed by shape segments, and only there')
+    if trajectory.shape not in ('none', 'segments') and trajectory.length <= 0.0:
         raise ValueError('trajectory.length: must be positive')
     if trajectory.ramp < 0.0 or trajectory.start_time < 0.0:
         raise ValueError('trajectory.ramp, trajectory.start_time: must not be negative')
@@ -256,6 +278,8 @@ def trajectory_end_time(trajectory: Trajectory) -> float:
     """Sim time at which the planned motion stops."""
     if trajectory.shape == 'none':
         return trajectory.start_time
+    if trajectory.shape == 'segments':
+        return trajectory.start_time + sum(segment[3] for segment in trajectory.segments)
     total = _arc_table(trajectory)[1][-1]
     ramp = min(trajectory.ramp, total / trajectory.speed)
     return trajectory.start_time + total / trajectory.speed + ramp
@@ -270,12 +294,50 @@ def _shape(trajectory: Trajectory, s: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return np.zeros_like(s), np.zeros_like(s)
 
 
+def segment_times(trajectory: Trajectory) -> np.ndarray:
+    """Start times (sim s) of the segments and the end of the last one."""
+    durations = [segment[3] for segment in trajectory.segments]
+    return trajectory.start_time + np.concatenate(([0.0], np.cumsum(durations)))
+
+
+def _integrate_segments(scenario: Scenario, t: np.ndarray) -> ReferenceTrajectory:
+    """The pose at times t under the segments' twists: exact arcs (a constant twist
+    turns the yaw-aligned velocity at the yaw rate)."""
+    traj = scenario.trajectory
+    bounds = segment_times(traj)
+    x, y, yaw = (np.full_like(t, value, dtype=float) for value in scenario.start)
+    px, py, pyaw = scenario.start
+    for (vx, vy, wz, _), t0, t1 in zip(traj.segments, bounds[:-1], bounds[1:], strict=True):
+        tau = np.clip(t - t0, 0.0, t1 - t0)
+        inside = t > t0
+        # Integral of R(yaw0 + wz s) (vx, vy) ds over [0, tau], in closed form.
+        if abs(wz) > 1e-12:
+            c = (np.sin(pyaw + wz * tau) - math.sin(pyaw)) / wz
+            d = (math.cos(pyaw) - np.cos(pyaw + wz * tau)) / wz
+        else:
+            c, d = tau * math.cos(pyaw), tau * math.sin(pyaw)
+        x = np.where(inside, px + vx * c - vy * d, x)
+        y = np.where(inside, py + vx * d + vy * c, y)
+        yaw = np.where(inside, pyaw + wz * tau, yaw)
+        end = t1 - t0
+        if abs(wz) > 1e-12:
+            c = (math.sin(pyaw + wz * end) - math.sin(pyaw)) / wz
+            d = (math.cos(pyaw) - math.cos(pyaw + wz * end)) / wz
+        else:
+            c, d = end * math.cos(pyaw), end * math.sin(pyaw)
+        px, py, pyaw = px + vx * c - vy * d, py + vx * d + vy * c, pyaw + wz * end
+    return ReferenceTrajectory(t=t, x=x, y=y, yaw=yaw)
+
+
 def reference_trajectory(scenario: Scenario) -> ReferenceTrajectory:
     """The planned path sampled every ``sample_period`` s from t = 0 to its end."""
     traj = scenario.trajectory
     end = trajectory_end_time(traj)
     t = np.arange(0.0, end + 0.5 * traj.sample_period, traj.sample_period)
     t[-1] = end
+    if traj.shape == 'segments':
+        t = np.unique(np.concatenate((t, segment_times(traj))))
+        return _integrate_segments(scenario, t)
     dense, arc = _arc_table(traj)
     curve = replace(traj, length=float(arc[-1]))
     s = _arc_length(curve, t) if traj.shape != 'none' else np.zeros_like(t)
