@@ -41,8 +41,10 @@ def straight_scenario(length: float = 1.0, speed: float = 0.1, duration: float =
 class PipelineRig:
     """Context manager: every process started, the path delivered, t_0 released."""
 
-    def __init__(self, scenario, log_dir, mode: str = 'lockstep', bridge=None):
+    def __init__(self, scenario, log_dir, mode: str = 'lockstep', bridge=None,
+                 nodes=CONTROL_NODES):
         self.scenario = scenario
+        self.nodes = tuple(nodes)   # the control nodes to start (teleop: no trajectory)
         self.log_dir = Path(log_dir)
         self.parameters = node_parameters(scenario)
         self.parameters['sim_bridge'].update({'mode': mode, 'startup_observers': 1,
@@ -52,6 +54,8 @@ class PipelineRig:
         self.epoch = 0            # bridge starts seen by the clock going back
         self.truth = []           # (t, x, y, speed) of ground_truth/odom, this epoch
         self.commands = []        # (epoch, t, max |wheel rate|) of joint_commands
+        self.yaw = []             # (t, yaw) of ground_truth/odom, this epoch
+        self.steering = []        # (t, steering angles) of joint_commands
         self.diagnostics = {}     # node name -> [DiagnosticStatus]
         self._lease = None
         self.context = None
@@ -82,11 +86,12 @@ class PipelineRig:
             n.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics, qos)
             self._path_pub = n.create_publisher(Path, 'reference_path', 10)
             self._path = path_message(self.scenario)
-            for name in CONTROL_NODES:
+            for name in self.nodes:
                 self.start(name)
-            self.spin_until(lambda: set(CONTROL_NODES) <= set(n.get_node_names()), 60.0,
+            self.spin_until(lambda: set(self.nodes) <= set(n.get_node_names()), 60.0,
                             'control nodes up')
-            self.deliver_path()
+            if 'trajectory_controller' in self.nodes:
+                self.deliver_path()
             self.start('sim_bridge')
             self.spin_until(lambda: self.sim > 0.05, 60.0, 'the bridge released t_0')
         except BaseException:
@@ -151,6 +156,7 @@ class PipelineRig:
         if t < self.sim - 0.5:    # a restarted bridge: its clock starts again
             self.epoch += 1
             self.truth = []
+            self.yaw = []
             self.sim = t
         self.sim = max(self.sim, t)
 
@@ -158,12 +164,17 @@ class PipelineRig:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
         p, v = msg.pose.pose.position, msg.twist.twist.linear
         self.truth.append((t, p.x, p.y, math.hypot(v.x, v.y)))
+        q = msg.pose.pose.orientation
+        self.yaw.append((t, math.atan2(2.0 * (q.w * q.z + q.x * q.y),
+                                       1.0 - 2.0 * (q.y * q.y + q.z * q.z))))
 
     def _on_command(self, msg) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
         rates = [abs(v) for n, v in zip(msg.name, msg.velocity, strict=False)
                  if n.endswith('wheel')]
         self.commands.append((self.epoch, t, max(rates) if rates else math.nan))
+        self.steering.append((t, [p for n, p in zip(msg.name, msg.position, strict=False)
+                                  if n.endswith('steer')]))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
