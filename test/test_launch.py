@@ -76,7 +76,7 @@ def test_parameter_files_and_arguments(name):
                 / f).exists()
     declared = {n.args[0].value for n in ast.walk(tree) if isinstance(n, ast.Call)
                 and getattr(n.func, 'id', '') == 'DeclareLaunchArgument'}
-    wanted = ({'scenario', 'gui', 'namespace', 'use_sim_time'} if name == 'sim.launch.py'
+    wanted = ({'scenario', 'gui', 'namespace', 'use_sim_time', 'teleop'} if name == 'sim.launch.py'
               else {'namespace', 'use_sim_time', 'posture_mode', 'trajectory_mode',
                     'params_file'})
     assert declared == wanted

@@ -1,7 +1,8 @@
 """Locomotion modes on rough ground (issue 14 item 3): the ``crab`` and ``spot_turn``
 scenarios, run by run_scenario as a user runs them (bridge and four nodes in their own
 processes, closed loop), judged on ground truth by the summary's locomotion figures
-(hylos_bringup.metrics.locomotion_figures); and those figures on a synthetic run."""
+(hylos_bringup.metrics.locomotion_figures); ``mixed_modes`` (all of them in one path)
+in process; and those figures on a synthetic run."""
 
 import json
 import math
@@ -85,3 +86,21 @@ def test_locomotion_figures_of_a_synthetic_crab_and_spot_turn():
     assert f['spot_turn_rad'] == pytest.approx(0.6, abs=0.01)
     assert f['spot_turn_centre_drift_m'] == pytest.approx(0.01, abs=1e-3)
     assert f['steering_flips'] == 1
+
+
+@pytest.mark.closed_loop
+@pytest.mark.timeout(300)
+def test_mixed_modes_blend_straight_arc_crab_and_spot_turn_in_one_path(tmp_path):
+    """All the modes in one path, through the in-process transport (the same data flow
+    as the ROS run, test_inprocess.py), which runs it in a fraction of the wall time."""
+    from hylos_bringup.scenario import load_scenario
+
+    from hylos_bringup import inprocess
+    folder = inprocess.run(load_scenario('mixed_modes'), tmp_path, quiet=True, plots=False)
+    s = json.loads((folder / 'summary.json').read_text())
+    _posture_held(s)
+    assert 0.95 <= s['crab_ratio'] <= 1.05, s['crab_distance_m']
+    assert s['crab_yaw_drift_deg'] <= 2.0
+    assert 0.95 <= s['spot_turn_ratio'] <= 1.05, s['spot_turn_rad']
+    assert s['spot_turn_centre_drift_m'] <= 0.02
+    assert s['cross_track_max_m'] <= 0.02 and s['final_position_error_m'] <= 0.02

@@ -5,7 +5,8 @@ section of nodes.yaml and the scenario's overrides (the parameters ``run_scenari
 them), plus ``publish_path`` for the scenario's planned path, and robot_state_publisher
 where it is installed (else the bridge publishes the link tree on /tf itself). Arguments:
 ``scenario`` (a name in config/scenarios or a YAML file), ``gui``, ``namespace``,
-``use_sim_time``.
+``use_sim_time``, and ``teleop``: true drives from a joystick or keyboard on
+``cmd_vel`` (docs/teleop.md), so no trajectory controller and no path are started.
 Under a namespace every topic moves with it, the bridge's ``clock`` included, so each node
 has rclpy's absolute ``/clock`` remapped to the relative ``clock`` (docs/design.md,
 "Topic contract"). For recorded, judged runs use ``run_scenario`` instead.
@@ -37,8 +38,11 @@ def _nodes(context):
     namespace = LaunchConfiguration('namespace').perform(context)
     use_sim_time = LaunchConfiguration('use_sim_time').perform(context).lower() == 'true'
     overrides = node_parameters(scenario)
+    teleop = LaunchConfiguration('teleop').perform(context).lower() == 'true'
     actions = robot_state_publisher(namespace, use_sim_time, CLOCK_REMAP)
     for package, name in NODES:
+        if teleop and name == 'trajectory_controller':
+            continue
         parameters = dict(overrides[name], use_sim_time=use_sim_time)
         if name == 'sim_bridge':
             parameters['startup_observers'] = 0   # no recorder here to hold t_0 for
@@ -47,6 +51,8 @@ def _nodes(context):
         actions.append(Node(package=package, executable=name, name=name, namespace=namespace,
                             parameters=[node_section(name, params_file), parameters],
                             remappings=CLOCK_REMAP, output='screen'))
+    if teleop:
+        return actions
     actions.append(Node(package='hylos_bringup', executable='publish_path', name='publish_path',
                         namespace=namespace, output='screen',
                         arguments=[scenario_arg], remappings=CLOCK_REMAP,
@@ -64,5 +70,7 @@ def generate_launch_description():
                               description='namespace of every node and topic'),
         DeclareLaunchArgument('use_sim_time', default_value='true',
                               description='nodes follow the bridge clock'),
+        DeclareLaunchArgument('teleop', default_value='false',
+                              description='drive on cmd_vel: no trajectory controller, no path'),
         OpaqueFunction(function=_nodes),
     ])
