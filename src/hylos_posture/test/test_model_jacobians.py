@@ -8,7 +8,7 @@ from hylos_posture.model.contact import contact_frames, contact_points
 from hylos_posture.model.inverse_velocity import wheelbase_jacobian
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.leg import leg_jacobians, steering_axes, wheel_axes, wheel_centres
-from hylos_posture.model.rotations import t_phi
+from hylos_posture.model.rotations import euler_rates, t_phi
 from hylos_posture.model.sampling import random_configuration
 from hylos_posture.model.statics import body_centres, leg_weight_forces
 from hylos_posture.model.velocity import (
@@ -16,6 +16,7 @@ from hylos_posture.model.velocity import (
     leg_joint_columns,
     locomotion_matrix,
     platform_matrices,
+    platform_velocity_from_joint_rates,
     slip_velocity,
 )
 
@@ -78,6 +79,54 @@ def test_t_phi_maps_euler_rates_to_body_rates(seed):
     np.testing.assert_allclose(body, -body.T, atol=1e-8)
     omega = np.array([body[2, 1], body[0, 2], body[1, 0]])
     np.testing.assert_allclose(t_phi(phi[0], phi[1]) @ phi_dot, omega, atol=1e-8)
+
+
+@pytest.mark.parametrize('seed', SEEDS)
+def test_euler_rates_invert_t_phi(seed):
+    rng = np.random.default_rng(seed)
+    roll, pitch = rng.uniform(-1.2, 1.2, 2)
+    phi_dot = rng.uniform(-1.0, 1.0, 3)
+    np.testing.assert_allclose(euler_rates(roll, pitch, t_phi(roll, pitch) @ phi_dot),
+                               phi_dot, atol=1e-14)
+
+
+@pytest.mark.parametrize('seed', SEEDS)
+def test_leg_kinematics_is_the_leg_and_contact_functions(seed):
+    """leg_kinematics (floats, per leg) against leg.py and contact.py (numpy, per array)."""
+    c = random_configuration(GEOMETRY, np.random.default_rng(seed))
+    centres = wheel_centres(GEOMETRY, c.alpha, c.beta)
+    axes = wheel_axes(c.alpha, c.beta, c.gamma)
+    for exact in (True, False):
+        kin = leg_kinematics(GEOMETRY, c, exact)
+        expected = {'centres': centres, 'steering_axes': steering_axes(c.alpha, c.beta),
+                    'wheel_axes': axes,
+                    'contact_points': contact_points(GEOMETRY, centres, axes, c.normals,
+                                                     exact=exact),
+                    'contact_frames': contact_frames(axes, c.normals),
+                    'leg_jacobians': leg_jacobians(GEOMETRY, c.alpha, c.beta)}
+        for name, value in expected.items():
+            np.testing.assert_allclose(getattr(kin, name), value, rtol=0, atol=1e-15,
+                                       err_msg=name)
+
+
+@pytest.mark.parametrize('seed', SEEDS)
+def test_odometry_with_a_gyro_is_the_least_squares_of_l(seed):
+    """The closed form of rho_dot (the mean over the legs) is lstsq on L's rho columns,
+    with the residual of the rolling constraints, for slipping joint rates too."""
+    rng = np.random.default_rng(seed)
+    c = random_configuration(GEOMETRY, rng)
+    rates, phi_dot = rng.uniform(-1.0, 1.0, 16), rng.uniform(-0.5, 0.5, 3)
+    for exact in (True, False):
+        kin = leg_kinematics(GEOMETRY, c, exact)
+        lin = locomotion_matrix(kin, c.roll, c.pitch)
+        rhs = -joint_jacobian(kin, GEOMETRY, exact) @ rates
+        rho_dot = np.linalg.lstsq(lin[:, :3], rhs - lin[:, 3:] @ phi_dot, rcond=None)[0]
+        expected = np.concatenate((rho_dot, phi_dot))
+        x_dot, residual = platform_velocity_from_joint_rates(GEOMETRY, c, rates, phi_dot,
+                                                             exact=exact)
+        np.testing.assert_allclose(x_dot, expected, rtol=0, atol=1e-14)
+        assert residual == pytest.approx(np.max(np.abs(lin @ expected - rhs)), abs=1e-14)
+        assert residual > 0.01
 
 
 @pytest.mark.parametrize('seed', SEEDS)

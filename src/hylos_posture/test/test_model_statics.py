@@ -23,10 +23,23 @@ from hylos_posture.model.statics import (
     leg_weight_forces,
     vertical_load_spread,
 )
-from hylos_posture.model.velocity import joint_jacobian
+from hylos_posture.model.velocity import joint_jacobian, locomotion_matrix
 
 GEOMETRY = load_default_geometry()
 WEIGHT = GEOMETRY.total_mass * 9.81
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_minimum_norm_forces_are_the_pseudo_inverse_for_any_wrench(seed):
+    """The closed form (a 3x3 system about the contact centroid) is lstsq on L^T."""
+    rng = np.random.default_rng(seed)
+    c = random_configuration(GEOMETRY, rng)
+    wrench = rng.normal(0.0, 30.0, 6)
+    lin_t = locomotion_matrix(leg_kinematics(GEOMETRY, c), c.roll, c.pitch).T
+    forces = contact_forces(GEOMETRY, c, wrench)
+    np.testing.assert_allclose(forces.forces.reshape(12),
+                               np.linalg.lstsq(lin_t, wrench, rcond=None)[0], atol=1e-12)
+    assert forces.residual < 1e-12
 
 
 def test_centre_of_mass_at_nominal():

@@ -1,5 +1,7 @@
 """Control laws of the posture loop (sec. 4.4, eq. 36-37)."""
 
+import math
+
 import numpy as np
 
 from .kinematics import leg_kinematics
@@ -51,20 +53,44 @@ def twist_mode(contact_points, normal) -> np.ndarray:
     if points.shape != (4, 3) or n.shape != (3,) or not (
             np.isfinite(points).all() and np.isfinite(n).all()):
         raise ValueError('need 4 finite contact points (4, 3) and a finite normal (3,)')
-    length = float(np.linalg.norm(n))
+    nx, ny, nz = n.tolist()
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
     if length < 1e-9:
         raise ValueError('the normal must not be zero')
-    n = n / length
-    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
-    centred = points - points.mean(axis=0)
-    balance = np.vstack((np.ones(4), centred @ t1, centred @ t2))
-    _, sigma, vt = np.linalg.svd(balance)
-    if sigma[-1] < 1e-6 * max(sigma[0], 1e-12):
+    nx, ny, nz = nx / length, ny / length, nz / length
+    # In-plane axes t1 = n x (x_p or y_p) / |.|, t2 = n x t1; Python floats, as this runs
+    # with the solver's reference forces.
+    if abs(nx) < 0.9:
+        ax, ay, az = 0.0, nz, -ny
+    else:
+        ax, ay, az = -nz, 0.0, nx
+    size = math.sqrt(ax * ax + ay * ay + az * az)
+    ax, ay, az = ax / size, ay / size, az / size
+    bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+    rows = points.tolist()
+    cx, cy, cz = (sum(p[k] for p in rows) / 4.0 for k in range(3))
+    planar = [((x - cx) * ax + (y - cy) * ay + (z - cz) * az,
+               (x - cx) * bx + (y - cy) * by + (z - cz) * bz) for x, y, z in rows]
+    # B = [1; x; y] (3x4) has B B^T = diag(4, S) with S the in-plane scatter (the centred
+    # coordinates sum to 0), so its singular values are 2 and sqrt(eig S).
+    sxx = sum(x * x for x, _ in planar)
+    syy = sum(y * y for _, y in planar)
+    sxy = sum(x * y for x, y in planar)
+    mean, half = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
+    high, low = max(4.0, mean + half), min(4.0, mean - half)
+    if not math.sqrt(max(low, 0.0)) >= 1e-6 * max(math.sqrt(high), 1e-12):
         raise ValueError('contact points are collinear: the stance has no twist mode')
-    d = vt[-1]
-    return d if d[0] > 0.0 else -d
+    # The null vector of B by its signed 3x3 minors, each twice the signed area of the
+    # triangle of the other three points.
+    d = []
+    for k in range(4):
+        (xa, ya), (xb, yb), (xc, yc) = (planar[j] for j in range(4) if j != k)
+        area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
+        d.append(area if k % 2 == 0 else -area)
+    scale = 1.0 / math.sqrt(sum(v * v for v in d))
+    if not d[0] > 0.0:
+        scale = -scale
+    return np.array([v * scale for v in d])
 
 
 def stance_twist_mode(geometry, configuration) -> np.ndarray:

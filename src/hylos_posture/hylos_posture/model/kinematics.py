@@ -11,8 +11,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from hylos_description.rotations import rotation_matrix
 
-from .contact import contact_frames, contact_points, validate_normals
-from .leg import leg_jacobians, steering_axes, wheel_axes, wheel_centres
+from .contact import PARALLEL_TOLERANCE, validate_normals
 
 
 def _leg_vector(value, name: str) -> np.ndarray:
@@ -118,16 +117,48 @@ class LegKinematics:
 
 def leg_kinematics(geometry, configuration: Configuration, exact: bool = True
                    ) -> LegKinematics:
-    """Evaluate r_i, a_i, y_i, p_i, R_i and J_theta^i once for a configuration."""
+    """Evaluate r_i, a_i, y_i, p_i, R_i and J_theta^i once for a configuration.
+
+    The formulas of :mod:`.leg` (eq. 20-21, the steering and wheel axes) and :mod:`.contact`
+    (the rim point, or eq. 8 with exact False; the contact frame), leg by leg in Python
+    floats: the configuration is already validated, and this runs several times per
+    control cycle, where numpy calls on (4,3) arrays cost more than the arithmetic.
+    """
     c = configuration
-    centres = wheel_centres(geometry, c.alpha, c.beta)
-    axes = wheel_axes(c.alpha, c.beta, c.gamma)
+    l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
+    centres, steering, axes, points, frames, jacobians, flat = [], [], [], [], [], [], []
+    for leg, ((hx, hy, hz), a, b, g, (nx, ny, nz)) in enumerate(zip(
+            geometry.hips.tolist(), c.alpha.tolist(), c.beta.tolist(), c.gamma.tolist(),
+            c.normals.tolist(), strict=True)):
+        sab, cab, sg = math.sin(a + b), math.cos(a + b), math.sin(g)
+        jzb, jxb = l2 * cab, -l2 * sab
+        jza, jxa = jzb + l1 * math.cos(a), jxb - l1 * math.sin(a)
+        rx, ry, rz = hx + jza, hy, hz - jxa
+        yx, yy, yz = sg * sab, math.cos(g), -sg * cab
+        tx, ty, tz = yy * nz - yz * ny, yz * nx - yx * nz, yx * ny - yy * nx
+        size = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if size < PARALLEL_TOLERANCE:
+            flat.append(leg)
+            continue
+        tx, ty, tz = tx / size, ty / size, tz / size
+        if exact:
+            along = nx * yx + ny * yy + nz * yz
+            mx, my, mz = nx - along * yx, ny - along * yy, nz - along * yz
+            size = math.sqrt(mx * mx + my * my + mz * mz)
+            mx, my, mz = mx / size, my / size, mz / size
+        else:
+            mx, my, mz = nx, ny, nz
+        lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        centres.append((rx, ry, rz))
+        steering.append((-cab, 0.0, -sab))
+        axes.append((yx, yy, yz))
+        points.append((rx - radius * mx, ry - radius * my, rz - radius * mz))
+        frames.append(((tx, lx, nx), (ty, ly, ny), (tz, lz, nz)))
+        jacobians.append(((jxa, jxb), (0.0, 0.0), (jza, jzb)))
+    if flat:
+        raise ValueError(f'wheel axis parallel to the contact normal (wheel lying flat) on '
+                         f'legs {flat}')
     return LegKinematics(
-        centres=centres,
-        steering_axes=steering_axes(c.alpha, c.beta),
-        wheel_axes=axes,
-        contact_points=contact_points(geometry, centres, axes, c.normals, exact=exact),
-        contact_frames=contact_frames(axes, c.normals),
-        leg_jacobians=leg_jacobians(geometry, c.alpha, c.beta),
-        exact=exact,
-    )
+        centres=np.array(centres), steering_axes=np.array(steering), wheel_axes=np.array(axes),
+        contact_points=np.array(points), contact_frames=np.array(frames),
+        leg_jacobians=np.array(jacobians), exact=exact)

@@ -5,6 +5,8 @@ R(phi) of eq. 3 and the quaternion conversions are the description's frame conve
 rate in base_link (eq. 4-5).
 """
 
+import math
+
 import numpy as np
 
 
@@ -13,3 +15,16 @@ def t_phi(roll: float, pitch: float) -> np.ndarray:
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)
     return np.array([[1.0, 0.0, -sp], [0.0, cr, cp * sr], [0.0, -sr, cp * cr]])
+
+
+def euler_rates(roll: float, pitch: float, omega) -> np.ndarray:
+    """phi_dot = T_phi^-1 omega, eq. 4 solved in closed form (det T_phi = cos(pitch)).
+
+    Raises ValueError at cos(pitch) = 0, where the yaw and roll rates are not separable.
+    """
+    wx, wy, wz = (float(v) for v in omega)
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    if cp == 0.0:
+        raise ValueError('T_phi is singular at cos(pitch) = 0')
+    yaw_rate = (sr * wy + cr * wz) / cp
+    return np.array([wx + sp * yaw_rate, cr * wy - sr * wz, yaw_rate])

@@ -26,10 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from hylos_description.rotations import rotation_matrix
 
-from .contact import cross
 from .kinematics import Configuration, leg_kinematics
 from .leg import knee_positions, leg_jacobians, wheel_centres
-from .rotations import t_phi
 from .velocity import joint_jacobian, locomotion_matrix
 
 GRAVITY = 9.81
@@ -72,11 +70,15 @@ def gravity_wrench(geometry, configuration: Configuration, gravity: float = GRAV
                    ) -> np.ndarray:
     """w (6,) balancing the robot's weight, for x = (rho, phi) (eq. 15 sign, see above)."""
     c = configuration
-    rotation = rotation_matrix(c.roll, c.pitch)
-    weight = np.array([0.0, 0.0, -geometry.total_mass * gravity])
-    com = centre_of_mass(geometry, c.alpha, c.beta)
-    moment = cross(com[None, :], (rotation.T @ weight)[None, :])[0]
-    return np.concatenate((-weight, -t_phi(c.roll, c.pitch).T @ moment))
+    cr, sr, cp, sp = math.cos(c.roll), math.sin(c.roll), math.cos(c.pitch), math.sin(c.pitch)
+    weight = geometry.total_mass * gravity
+    x, y, z = centre_of_mass(geometry, c.alpha, c.beta).tolist()
+    # The weight in base_link, R^T (0, 0, -m g), its moment c x R^T weight about G, and
+    # -T_phi^T of that (eq. 5), as floats.
+    gx, gy, gz = weight * sp, -weight * cp * sr, -weight * cp * cr
+    mx, my, mz = y * gz - z * gy, z * gx - x * gz, x * gy - y * gx
+    return np.array([0.0, 0.0, weight, -mx, -(cr * my - sr * mz),
+                     -(-sp * mx + cp * sr * my + cp * cr * mz)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,7 +112,9 @@ def contact_forces(geometry, configuration: Configuration, wrench=None,
     if w.shape != (6,) or not np.all(np.isfinite(w)):
         raise ValueError(f'wrench must be 6 finite numbers, got {w!r}')
     if method == 'minimum_norm':
-        f = np.linalg.lstsq(lin_t, w, rcond=None)[0]
+        f = _minimum_norm_forces(kin, c.roll, c.pitch, w)
+        if f is None:
+            f = np.linalg.lstsq(lin_t, w, rcond=None)[0]
     elif method == 'zero_interaction':
         rows = np.zeros((6, 12))
         for row, (i, j) in enumerate(_PAIRS):
@@ -127,6 +131,60 @@ def contact_forces(geometry, configuration: Configuration, wrench=None,
     vertical = forces_base @ rotation_matrix(c.roll, c.pitch)[2, :]
     residual = float(np.max(np.abs(lin_t @ f - w)))
     return ForceDistribution(forces, forces_base, vertical, residual, method)
+
+
+def _minimum_norm_forces(kin, roll: float, pitch: float, w: np.ndarray) -> np.ndarray | None:
+    """The least-norm f of L^T f = w in closed form (12,), None when the contact points
+    are nearly collinear (then the moment equations are degenerate).
+
+    With F_i = R_i f_i in base_link (|F_i| = |f_i|), eq. 15 reads sum F_i = R^T w_rho = F
+    and sum p_i x F_i = T_phi^-T w_phi = M. Its least-norm solution is F_i = F/4 +
+    mu x (p_i - c), c the centroid of the contact points and mu solving the 3x3 system
+    J mu = M - c x F, J = sum (|q_i|^2 I - q_i q_i^T), q_i = p_i - c (Lagrange conditions:
+    F_i = lambda + mu x p_i), here by its adjugate instead of an SVD of the 12x6 L.
+    """
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    if cp == 0.0:
+        return None
+    w0, w1, w2, w3, w4, w5 = w.tolist()
+    # F = R^T w_rho (eq. 3, yaw 0); M from T_phi^T M = w_phi (eq. 5).
+    fx, fy, fz = cp * w0 - sp * w2, sp * sr * w0 + cr * w1 + cp * sr * w2, \
+        sp * cr * w0 - sr * w1 + cp * cr * w2
+    mx = w3
+    rest = (w5 + sp * w3) / cp
+    my, mz = cr * w4 + sr * rest, -sr * w4 + cr * rest
+    points = kin.contact_points.tolist()
+    cx = sum(p[0] for p in points) / 4.0
+    cy = sum(p[1] for p in points) / 4.0
+    cz = sum(p[2] for p in points) / 4.0
+    sxx = sxy = sxz = syy = syz = szz = 0.0
+    for x, y, z in points:
+        x, y, z = x - cx, y - cy, z - cz
+        sxx, sxy, sxz = sxx + x * x, sxy + x * y, sxz + x * z
+        syy, syz, szz = syy + y * y, syz + y * z, szz + z * z
+    jxx, jyy, jzz, jxy, jxz, jyz = syy + szz, sxx + szz, sxx + syy, -sxy, -sxz, -syz
+    # M - c x F: the moment about the centroid.
+    bx, by, bz = mx - (cy * fz - cz * fy), my - (cz * fx - cx * fz), mz - (cx * fy - cy * fx)
+    ax, ay, az = jyy * jzz - jyz * jyz, jxx * jzz - jxz * jxz, jxx * jyy - jxy * jxy
+    axy, axz, ayz = jxz * jyz - jxy * jzz, jxy * jyz - jxz * jyy, jxy * jxz - jxx * jyz
+    det = jxx * ax + jxy * axy + jxz * axz
+    trace = jxx + jyy + jzz
+    # Collinear points make J singular (its smallest eigenvalue is that of the scatter
+    # across the line): leave those to the SVD.
+    if not det > 1e-9 * trace ** 3:
+        return None
+    ux = (ax * bx + axy * by + axz * bz) / det
+    uy = (axy * bx + ay * by + ayz * bz) / det
+    uz = (axz * bx + ayz * by + az * bz) / det
+    f = []
+    for (x, y, z), frame in zip(points, kin.contact_frames.tolist(), strict=True):
+        x, y, z = x - cx, y - cy, z - cz
+        gx = 0.25 * fx + (uy * z - uz * y)
+        gy = 0.25 * fy + (uz * x - ux * z)
+        gz = 0.25 * fz + (ux * y - uy * x)
+        # f_i = R_i^T F_i: the rows of R_i^T are the columns t, l, n of R_i.
+        f += [frame[0][k] * gx + frame[1][k] * gy + frame[2][k] * gz for k in range(3)]
+    return np.array(f)
 
 
 def leg_weight_forces(geometry, configuration: Configuration, gravity: float = GRAVITY

@@ -11,10 +11,12 @@ steering. ``exact=False`` keeps the paper's model (eq. 8 contact point, eq. 9 le
 no steering column) for comparison.
 """
 
+import math
+
 import numpy as np
 from hylos_description.rotations import rotation_matrix
 
-from .contact import cross
+from .contact import PARALLEL_TOLERANCE, cross
 from .kinematics import Configuration, LegKinematics, leg_kinematics
 from .rotations import t_phi
 
@@ -106,18 +108,99 @@ def platform_velocity_from_joint_rates(geometry, configuration: Configuration, j
     """Kinematic odometry (end of sec. 4.4): x_dot from measured joint rates.
 
     Least squares of L x_dot = -J Theta_dot. With phi_dot given (a gyro), only rho_dot
-    is solved. Returns (x_dot (6,), residual): residual is the largest |v_s| component
-    left (m/s), a measure of slip or inconsistent sensors.
+    is solved (:func:`_translation_from_joint_rates`, in closed form). Returns (x_dot (6,),
+    residual): residual is the largest |v_s| component left (m/s), a measure of slip or
+    inconsistent sensors.
     """
     joint_rates = _rates(joint_rates, 16, 'joint_rates')
+    if phi_dot is not None:
+        phi_dot = _rates(phi_dot, 3, 'phi_dot')
+        return _translation_from_joint_rates(geometry, configuration, joint_rates.tolist(),
+                                             phi_dot.tolist(), exact)
     kin = leg_kinematics(geometry, configuration, exact)
     lin = locomotion_matrix(kin, configuration.roll, configuration.pitch)
     rhs = -joint_jacobian(kin, geometry, exact) @ joint_rates
-    if phi_dot is None:
-        x_dot = np.linalg.lstsq(lin, rhs, rcond=None)[0]
-    else:
-        phi_dot = _rates(phi_dot, 3, 'phi_dot')
-        rho_dot = np.linalg.lstsq(lin[:, :3], rhs - lin[:, 3:] @ phi_dot, rcond=None)[0]
-        x_dot = np.concatenate((rho_dot, phi_dot))
+    x_dot = np.linalg.lstsq(lin, rhs, rcond=None)[0]
     residual = float(np.max(np.abs(lin @ x_dot - rhs)))
+    return x_dot, residual
+
+
+def _translation_from_joint_rates(geometry, configuration: Configuration, rates: list,
+                                  phi_dot: list, exact: bool) -> tuple[np.ndarray, float]:
+    """rho_dot of L x_dot = -J Theta_dot with phi_dot known, in closed form.
+
+    Leg i's rows of L multiply rho_dot by R_i^T R^T (eq. 7, 13), an orthonormal matrix, so
+    the normal matrix of the least squares is 4 I and its solution is the mean over the
+    legs: R^T rho_dot = -1/4 sum_i (omega x p_i + C_i Theta_dot_i), with omega = T_phi
+    phi_dot (eq. 4-5) and C_i the contact point's velocity per joint rate
+    (:func:`leg_joint_columns`); the residual is R_i^T (R^T rho_dot + omega x p_i + C_i
+    Theta_dot_i) per leg. The same numbers as numpy's lstsq on L to rounding, in Python
+    floats: this runs on every joint_states message, where numpy calls on 4x3 arrays cost
+    far more than the arithmetic.
+    """
+    c = configuration
+    l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
+    cr, sr = math.cos(c.roll), math.sin(c.roll)
+    cp, sp = math.cos(c.pitch), math.sin(c.pitch)
+    d_roll, d_pitch, d_yaw = phi_dot
+    wx = d_roll - sp * d_yaw
+    wy = cr * d_pitch + cp * sr * d_yaw
+    wz = -sr * d_pitch + cp * cr * d_yaw
+    legs = []
+    sum_x = sum_y = sum_z = 0.0
+    for i, ((hx, hy, hz), a, b, g, (nx, ny, nz)) in enumerate(zip(
+            geometry.hips.tolist(), c.alpha.tolist(), c.beta.tolist(), c.gamma.tolist(),
+            c.normals.tolist(), strict=True)):
+        sa, ca = math.sin(a), math.cos(a)
+        sab, cab = math.sin(a + b), math.cos(a + b)
+        sg, cg = math.sin(g), math.cos(g)
+        # r_i (eq. 20), y_i (leg.wheel_axes) and dr_i/d(alpha, beta) (eq. 21, true sign).
+        jza, jzb = l1 * ca + l2 * cab, l2 * cab
+        jxb = -l2 * sab
+        jxa = jxb - l1 * sa
+        rx, ry, rz = hx + jza, hy, hz - jxa
+        yx, yy, yz = sg * sab, cg, -sg * cab
+        # Contact frame (contact.contact_frames): t = y x n / |y x n|, l = n x t.
+        tx, ty, tz = yy * nz - yz * ny, yz * nx - yx * nz, yx * ny - yy * nx
+        size = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if size < PARALLEL_TOLERANCE:
+            raise ValueError(f'wheel axis parallel to the contact normal (wheel lying flat) '
+                             f'on legs {[i]}')
+        tx, ty, tz = tx / size, ty / size, tz / size
+        if exact:
+            # Rim point p = r - r m (contact.contact_points); m is n off y, normalised,
+            # and |n - (n . y) y| = |y x n|.
+            along = nx * yx + ny * yy + nz * yz
+            mx, my, mz = nx - along * yx, ny - along * yy, nz - along * yz
+            size = math.sqrt(mx * mx + my * my + mz * mz)
+            lx, ly, lz = -radius * mx / size, -radius * my / size, -radius * mz / size
+            # Columns alpha, beta: dr/dtheta - y_p x (p - r); steer: a x (p - r).
+            jxa, jxb, jza, jzb = jxa - lz, jxb - lz, jza + lx, jzb + lx
+            d_steer = rates[4 * i + 2]
+            joint_x = jxa * rates[4 * i] + jxb * rates[4 * i + 1] + sab * ly * d_steer
+            joint_y = (cab * lz - sab * lx) * d_steer
+            joint_z = jza * rates[4 * i] + jzb * rates[4 * i + 1] - cab * ly * d_steer
+        else:
+            lx, ly, lz = -radius * nx, -radius * ny, -radius * nz   # eq. 8
+            joint_x = jxa * rates[4 * i] + jxb * rates[4 * i + 1]
+            joint_y = 0.0
+            joint_z = jza * rates[4 * i] + jzb * rates[4 * i + 1]
+        px, py, pz = rx + lx, ry + ly, rz + lz
+        wheel = -radius * rates[4 * i + 3]
+        # omega x p_i + C_i Theta_dot_i: the contact point's velocity but for v.
+        bx = wy * pz - wz * py + joint_x + wheel * tx
+        by = wz * px - wx * pz + joint_y + wheel * ty
+        bz = wx * py - wy * px + joint_z + wheel * tz
+        sum_x, sum_y, sum_z = sum_x + bx, sum_y + by, sum_z + bz
+        legs.append((bx, by, bz, tx, ty, tz, nx, ny, nz))
+    vx, vy, vz = -0.25 * sum_x, -0.25 * sum_y, -0.25 * sum_z
+    residual = 0.0
+    for bx, by, bz, tx, ty, tz, nx, ny, nz in legs:
+        ex, ey, ez = vx + bx, vy + by, vz + bz
+        lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        residual = max(residual, abs(tx * ex + ty * ey + tz * ez),
+                       abs(lx * ex + ly * ey + lz * ez), abs(nx * ex + ny * ey + nz * ez))
+    # rho_dot = R v, R = Ry(pitch) Rx(roll) (eq. 3, yaw 0).
+    x_dot = np.array([cp * vx + sp * sr * vy + sp * cr * vz, cr * vy - sr * vz,
+                      -sp * vx + cp * sr * vy + cp * cr * vz, d_roll, d_pitch, d_yaw])
     return x_dot, residual

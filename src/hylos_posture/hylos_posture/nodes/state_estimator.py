@@ -38,7 +38,7 @@ from sensor_msgs.msg import Imu, JointState
 from hylos_posture.model.kinematics import Configuration
 from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.posture import PostureEstimate, direct_kinematics, longitudinal_slope
-from hylos_posture.model.rotations import t_phi
+from hylos_posture.model.rotations import euler_rates
 from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
@@ -155,8 +155,8 @@ class StateEstimatorCore:
         roll, pitch = float(estimate.posture[0]), float(estimate.posture[1])
         legs = joint_position.reshape(4, 4)
         try:  # angular rates from the gyro (eq. 4); rho_dot from the joint rates
-            phi_dot = np.linalg.solve(t_phi(roll, pitch), gyro)
-        except np.linalg.LinAlgError:
+            phi_dot = euler_rates(roll, pitch, gyro)
+        except ValueError:
             phi_dot = np.zeros(3)
         configuration = Configuration(roll=roll, pitch=pitch, alpha=legs[:, 0],
                                       beta=legs[:, 1], gamma=legs[:, 2],
