@@ -2,8 +2,12 @@
 
 R = Rz(yaw) Ry(pitch) Rx(roll) maps base_link vectors to odom, i.e. ROS's roll-pitch-yaw;
 quaternions are (x, y, z, w) as geometry_msgs orders them. One copy for the model, the
-nodes and the simulator.
+nodes and the simulator. The arguments are scalars, so the trigonometry is math's: these
+run several times per control cycle, where numpy on single numbers costs several times
+the arithmetic.
 """
+
+import math
 
 import numpy as np
 
@@ -15,9 +19,9 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 def rotation_matrix(roll: float, pitch: float, yaw: float = 0.0) -> np.ndarray:
     """R(phi) of eq. 3 for phi = (roll, pitch, yaw)."""
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
     return np.array([
         [cy * cp, -sy * cr + cy * sp * sr, sy * sr + cy * sp * cr],
         [sy * cp, cy * cr + sy * sp * sr, -cy * sr + sy * sp * cr],
@@ -38,9 +42,9 @@ def rpy_from_matrix(matrix: np.ndarray) -> np.ndarray:
 
 def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Unit quaternion (x, y, z, w) of R(roll, pitch, yaw), as geometry_msgs orders it."""
-    cr, sr = np.cos(roll / 2.0), np.sin(roll / 2.0)
-    cp, sp = np.cos(pitch / 2.0), np.sin(pitch / 2.0)
-    cy, sy = np.cos(yaw / 2.0), np.sin(yaw / 2.0)
+    cr, sr = math.cos(roll / 2.0), math.sin(roll / 2.0)
+    cp, sp = math.cos(pitch / 2.0), math.sin(pitch / 2.0)
+    cy, sy = math.cos(yaw / 2.0), math.sin(yaw / 2.0)
     return np.array([
         sr * cp * cy - cr * sp * sy,
         cr * sp * cy + sr * cp * sy,
@@ -52,13 +56,15 @@ def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 def rpy_from_quaternion(quaternion: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) of a quaternion (x, y, z, w); raises ValueError if not unit."""
     q = np.asarray(quaternion, dtype=float)
-    if q.shape != (4,) or not np.all(np.isfinite(q)):
-        raise ValueError(f'quaternion must be 4 finite numbers, got {q.tolist()}')
-    norm = np.linalg.norm(q)
+    values = q.tolist()
+    if q.shape != (4,) or not all(math.isfinite(v) for v in values):
+        raise ValueError(f'quaternion must be 4 finite numbers, got {values}')
+    x, y, z, w = values
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
     if abs(norm - 1.0) > 1e-3:
         raise ValueError(f'quaternion must have unit norm, got norm {norm:.6f}')
-    x, y, z, w = q / norm
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(min(max(2.0 * (w * y - z * x), -1.0), 1.0))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return np.array([roll, pitch, yaw])

@@ -20,22 +20,24 @@ def validate_normals(normals, normalise: bool = False) -> np.ndarray:
     Raises ValueError for a wrong shape, NaN or infinity, or a norm off 1 by more than
     1e-6. With normalise, the returned rows are scaled to unit norm exactly.
     """
-    array = np.array(normals, dtype=float)
-    if array.shape == (3,):
-        array = np.tile(array, (4, 1))
-    if array.shape != (4, 3):
-        raise ValueError(f'normals must have shape (4, 3) or (3,), got {array.shape}')
+    array = np.asarray(normals, dtype=float)
     # Python floats: this runs in every control cycle and numpy calls on 12 numbers
-    # cost more than the arithmetic.
-    rows = array.tolist()
+    # cost more than the arithmetic; one normal for all legs is checked once.
+    if array.shape == (3,):
+        rows = [array.tolist()]
+    elif array.shape == (4, 3):
+        rows = array.tolist()
+    else:
+        raise ValueError(f'normals must have shape (4, 3) or (3,), got {array.shape}')
     norms = [math.sqrt(x * x + y * y + z * z) for x, y, z in rows]
     if not math.isfinite(sum(norms)):
         raise ValueError(f'normals must be finite, got {rows}')
     if any(abs(norm - 1.0) > NORMAL_TOLERANCE for norm in norms):
         raise ValueError(f'normals must be unit vectors, got norms {norms}')
     if normalise:
-        array /= np.array(norms)[:, None]
-    return array
+        rows = [(x / norm, y / norm, z / norm) for (x, y, z), norm in zip(rows, norms,
+                                                                           strict=True)]
+    return np.array(rows * 4 if len(rows) == 1 else rows)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -12,23 +12,33 @@ from .statics import contact_forces
 RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
 
 
-def _vector(value, size: int, name: str) -> np.ndarray:
-    array = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy() \
-        if np.ndim(value) == 0 else np.asarray(value, dtype=float)
-    if array.shape != (size,):
-        raise ValueError(f'{name} must have shape ({size},), got {array.shape}')
-    if not np.all(np.isfinite(array)):
+def _values(value, size: int, name: str) -> list[float]:
+    """value as ``size`` finite Python floats (a scalar is repeated); ValueError if not."""
+    if np.ndim(value) == 0:
+        values = [float(value)] * size
+    else:
+        array = np.asarray(value, dtype=float)
+        if array.shape != (size,):
+            raise ValueError(f'{name} must have shape ({size},), got {array.shape}')
+        values = array.tolist()
+    if not all(math.isfinite(v) for v in values):
         raise ValueError(f'{name} must be finite')
-    return array
+    return values
+
+
+def _vector(value, size: int, name: str) -> np.ndarray:
+    return np.array(_values(value, size, name))
 
 
 def posture_rate(pi_d, pi, gains, rate_limits) -> np.ndarray:
     """pi_dot = K_pi (pi_d - pi) (eq. 36), K_pi diagonal, clipped per coordinate."""
-    pi_d, pi = _vector(pi_d, 7, 'pi_d'), _vector(pi, 7, 'pi')
-    gains, rate_limits = _vector(gains, 7, 'gains'), _vector(rate_limits, 7, 'rate_limits')
-    if np.any(gains < 0.0) or np.any(rate_limits < 0.0):
+    pi_d, pi = _values(pi_d, 7, 'pi_d'), _values(pi, 7, 'pi')
+    gains, rate_limits = _values(gains, 7, 'gains'), _values(rate_limits, 7, 'rate_limits')
+    if min(gains) < 0.0 or min(rate_limits) < 0.0:
         raise ValueError('gains and rate_limits must be non-negative')
-    return np.clip(gains * (pi_d - pi), -rate_limits, rate_limits)
+    # Seven numbers: Python floats cost less than numpy's clip on them.
+    return np.array([min(max(k * (d - p), -limit), limit)
+                     for d, p, k, limit in zip(pi_d, pi, gains, rate_limits, strict=True)])
 
 
 def reference_normal_forces(geometry, configuration, method: str = 'minimum_norm'
@@ -124,12 +134,13 @@ def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
     if not np.all(np.isfinite(gain)):
         raise ValueError('k_f must be finite')
     if twist is not None:
-        d = _vector(twist, 4, 'twist')
-        if abs(float(d @ d) - 1.0) > 1e-9:
+        d = _values(twist, 4, 'twist')
+        if abs(math.fsum(v * v for v in d) - 1.0) > 1e-9:
             raise ValueError('twist must be a unit vector')
         if gain.ndim != 0 or gain < 0.0:
             raise ValueError('k_f of the twist form must be a non-negative scalar')
-        return float(gain) * d * float(d @ (f_n - f_0))
+        load = sum(v * (n - o) for v, n, o in zip(d, f_n.tolist(), f_0.tolist(), strict=True))
+        return np.array([float(gain) * v * load for v in d])
     if gain.ndim == 2:
         if gain.shape != (4, 4):
             raise ValueError(f'k_f matrix must be 4x4, got {gain.shape}')

@@ -12,8 +12,8 @@ import numpy as np
 
 def t_phi(roll: float, pitch: float) -> np.ndarray:
     """T_phi of eq. 5: omega (base_link) = T_phi @ (roll_dot, pitch_dot, yaw_dot)."""
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
     return np.array([[1.0, 0.0, -sp], [0.0, cr, cp * sr], [0.0, -sr, cp * cr]])
 
 

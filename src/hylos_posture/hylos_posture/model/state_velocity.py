@@ -9,8 +9,9 @@ the average contact plane and z_g_dot is the velocity of G along the plane norma
 exactly z_g_dot.
 """
 
+import math
+
 import numpy as np
-from hylos_description.rotations import rotation_matrix
 
 MIN_NORMAL_Z = 1e-3
 
@@ -29,17 +30,28 @@ def state_velocity(configuration, plane_normal, linear_xy, yaw_rate, posture_rat
     if normal.shape != (3,) or linear_xy.shape != (2,) or posture_rate.shape != (7,):
         raise ValueError(f'expected shapes (3,), (2,), (7,), got {normal.shape}, '
                          f'{linear_xy.shape}, {posture_rate.shape}')
-    values = np.concatenate((normal, linear_xy, posture_rate, [float(yaw_rate)]))
-    if not np.all(np.isfinite(values)):
+    # Python floats: numpy calls on 3-vectors cost more than the arithmetic, every cycle.
+    nx, ny, nz = normal.tolist()
+    vx, vy = linear_xy.tolist()
+    rates = posture_rate.tolist()
+    yaw_rate = float(yaw_rate)
+    if not all(math.isfinite(v) for v in (nx, ny, nz, vx, vy, yaw_rate, *rates)):
         raise ValueError('state_velocity inputs must be finite')
-    norm = np.linalg.norm(normal)
+    norm = math.sqrt(nx * nx + ny * ny + nz * nz)
     if abs(norm - 1.0) > 1e-6:
         raise ValueError(f'plane_normal must be a unit vector, got norm {norm:.6f}')
-    world_normal = rotation_matrix(configuration.roll, configuration.pitch) @ (normal / norm)
-    if world_normal[2] < MIN_NORMAL_Z:
-        raise ValueError(f'contact plane too steep to follow: world normal {world_normal}')
+    nx, ny, nz = nx / norm, ny / norm, nz / norm
+    # N = R n, R = Ry(pitch) Rx(roll) (eq. 3, yaw 0).
+    cr, sr = math.cos(configuration.roll), math.sin(configuration.roll)
+    cp, sp = math.cos(configuration.pitch), math.sin(configuration.pitch)
+    wx = cp * nx + sp * sr * ny + sp * cr * nz
+    wy = cr * ny - sr * nz
+    wz = -sp * nx + cp * sr * ny + cp * cr * nz
+    if wz < MIN_NORMAL_Z:
+        raise ValueError(f'contact plane too steep to follow: world normal '
+                         f'{np.array([wx, wy, wz])}')
     # Lift (v_x, v_y) onto the plane: N . v = 0 with the horizontal part unchanged.
-    v_z = -(world_normal[0] * linear_xy[0] + world_normal[1] * linear_xy[1]) / world_normal[2]
-    rho_dot = np.array([linear_xy[0], linear_xy[1], v_z]) + posture_rate[2] * world_normal
-    phi_dot = np.array([posture_rate[0], posture_rate[1], float(yaw_rate)])
-    return np.concatenate((rho_dot, phi_dot, posture_rate[3:]))
+    v_z = -(wx * vx + wy * vy) / wz
+    z_g_rate = rates[2]
+    return np.array([vx + z_g_rate * wx, vy + z_g_rate * wy, v_z + z_g_rate * wz,
+                     rates[0], rates[1], yaw_rate, *rates[3:]])
