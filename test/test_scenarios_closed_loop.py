@@ -5,6 +5,10 @@ per module (cached) and several claims are checked on its summary.
 Durations are the shortest that still prove each claim: the full crossing of the
 asymmetric terrain for the attitude errors; the rolling run only until the front-left
 wheel is on the raised ground; the slopes a few seconds after the posture converged.
+
+The runs a claim is compared against (pure rolling, the baseline postures, open-loop
+trajectory control) run on the in-process transport (``IN_PROCESS``): the same world and
+cores, figure for figure (test_inprocess.py), in a fraction of the time.
 """
 
 import json
@@ -49,6 +53,9 @@ def run(tmp_path_factory):
     return _run
 
 
+IN_PROCESS = ('--transport', 'inprocess')
+
+
 def _no_nan_and_complete(summary):
     assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
     counts = summary['message_counts']
@@ -72,8 +79,8 @@ def test_asymmetric_holds_the_platform_level_within_one_degree(run):
 
 
 def test_asymmetric_rolling_exceeds_ten_degrees_or_tips_over(run):
-    s = run('asymmetric_rolling', '--duration', 16)
-    _no_nan_and_complete(s)
+    s = run('asymmetric_rolling', '--duration', 16, *IN_PROCESS)
+    assert s['samples'] > 0 and s['non_finite_messages'] == 0
     assert s['tipped_over'] or s['roll_abs_max_deg'] > 10.0, s['roll_abs_max_deg']
 
 
@@ -118,9 +125,9 @@ BASELINE = {0: 'nominal', 45: 'nominal', 90: 'off'}
 @pytest.mark.parametrize('theta', [0, 45, 90])
 def test_slope_posture_equalises_the_vertical_loads(run, theta):
     adaptive = run(f'slope_{theta}')
-    baseline = run(f'slope_{theta}', '--posture-control', BASELINE[theta])
+    baseline = run(f'slope_{theta}', '--posture-control', BASELINE[theta], *IN_PROCESS)
     _no_nan_and_complete(adaptive)
-    _no_nan_and_complete(baseline)
+    assert baseline['samples'] == adaptive['samples'] and baseline['non_finite_messages'] == 0
     assert adaptive['load_max_deviation'] <= 0.10, adaptive['mean_loads_n']
     assert adaptive['load_spread'] < baseline['load_spread'], (
         adaptive['mean_loads_n'], baseline['mean_loads_n'])
@@ -131,9 +138,9 @@ def test_slope_posture_equalises_the_vertical_loads(run, theta):
 
 def test_curved_path_closed_loop_follows_and_open_loop_drifts(run):
     closed = run('curved_path', '--trajectory', 'closed_loop')
-    opened = run('curved_path', '--trajectory', 'open_loop')
+    opened = run('curved_path', '--trajectory', 'open_loop', *IN_PROCESS)
     _no_nan_and_complete(closed)
-    _no_nan_and_complete(opened)
+    assert opened['samples'] == closed['samples'] and opened['non_finite_messages'] == 0
     print(f"\ncurved_path cross-track RMS closed {closed['cross_track_rms_m']:.4f} m, "
           f"open {opened['cross_track_rms_m']:.4f} m; final error closed "
           f"{closed['final_position_error_m']:.4f} m, "

@@ -133,10 +133,10 @@ def test_tf_odom_to_base_link_is_the_odometry(bag):
     transforms = {_ns(t.header.stamp): t.transform for m in bag['/tf'] for t in m.transforms
                   if (t.header.frame_id, t.child_frame_id) == ('odom', 'base_link')}
     assert len(transforms) >= 0.9 * DURATION * 100
-    # Every odometry stamp has its transform, up to where the recording stopped.
+    # Every odometry stamp has its transform, up to where the recording of /tf stopped.
     assert set(transforms) == {s for s in odometry if s <= max(transforms)}
-    for stamp, pose in odometry.items():
-        t = transforms[stamp]
+    for stamp, t in transforms.items():
+        pose = odometry[stamp]
         assert (t.translation.x, t.translation.y, t.translation.z) == (
             pose.position.x, pose.position.y, pose.position.z)
         assert (t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w) == (

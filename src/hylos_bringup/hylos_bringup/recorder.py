@@ -64,10 +64,8 @@ class TopicRecorder:
         self.skipped: dict[str, str] = {}
         self.last_stamps: dict[str, int] = {}
 
-    def subscribe(self, topic: str, type_name: str,
-                  also: Callable[[bytes], None] | None = None) -> bool:
-        """Record ``topic`` (absolute or relative to the node's namespace); ``also(data)``
-        is called after each message is recorded."""
+    def subscribe(self, topic: str, type_name: str) -> bool:
+        """Record ``topic`` (absolute or relative to the node's namespace)."""
         name = self.node.resolve_topic_name(topic)
         if name in self._subscriptions or name in self.skipped:
             return False
@@ -82,8 +80,7 @@ class TopicRecorder:
         is_clock = name.rsplit('/', 1)[-1] == 'clock' and type_name.endswith('Clock')
         self.counts[name] = 0
         self._subscriptions[name] = self.node.create_subscription(
-            cls, name, self._recorder_of(name, is_clock, opens_with_stamp(cls), also), qos,
-            raw=True)
+            cls, name, self._recorder_of(name, is_clock, opens_with_stamp(cls)), qos, raw=True)
         return True
 
     def resolve(self, topic: str) -> str:
@@ -94,14 +91,12 @@ class TopicRecorder:
         subscription = self._subscriptions.get(self.resolve(topic))
         return subscription.get_publisher_count() if subscription is not None else 0
 
-    def _recorder_of(self, name: str, is_clock: bool, stamped: bool, also):
+    def _recorder_of(self, name: str, is_clock: bool, stamped: bool):
         # Two arguments: rclpy then passes the message info with the publisher's send time.
         def record(data: bytes, info) -> None:
             self._record(name, data, is_clock, info.get('source_timestamp', 0))
             if stamped:
                 self.last_stamps[name] = max(self.last_stamps.get(name, -1), stamp_of(data))
-            if also is not None:
-                also(data)
         return record
 
     def discover(self) -> list[str]:

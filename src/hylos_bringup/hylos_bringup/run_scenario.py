@@ -10,12 +10,13 @@ process by pid and writes ``results/<scenario>/<YYYYmmdd-HHMMSS>/``: ``summary.j
 
 Order of start-up, chosen so that discovery time never changes the run: the four nodes
 first, until the recorder hears each of their publishers; then the path, republished
-until the trajectory controller has it; then the bridge, which holds t = 0 until the first
-command of the complete chain arrives and ``ground_truth/odom`` has a subscriber. The
-runner subscribes to it last, once the recorder has a message of every other sensor topic
-of the bridge, so the bag holds t = 0 of every topic. At the end the runner waits until
-every per-step topic has reached the last step before it stops the processes, so a late
-delivery never shortens the bag.
+until the trajectory controller has it; then the bridge, which holds and republishes t = 0
+until the first command of the complete chain arrives and ``ground_truth/odom`` has two
+subscribers (``startup_observers``): the recorder's, and the runner's tip-over watch,
+which the runner creates only once the recorder has a t = 0 message of every sensor
+topic, so the bag holds t = 0 of every topic whatever the discovery delays. At the end the
+runner waits until every per-step topic has reached the last step before it stops the
+processes, so a late delivery never shortens the bag.
 """
 
 import argparse
@@ -71,11 +72,9 @@ START_TIMEOUT = 60.0     # wall s for the processes to join the graph (2 loaded 
 STALL_TIMEOUT = 30.0     # wall s without simulated time advancing
 TIP_HOLD = 1.0           # sim s recorded after a tip-over before stopping early
 END_TIMEOUT = 20.0       # wall s for every per-step topic to reach the last step
-# The topic the bridge counts its observers on (startup_observers): subscribed last.
-GATE_TOPIC = 'ground_truth/odom'
 # Per-step topics of the nodes and of the bridge that the analysis reads.
 NODE_TOPICS = ('joint_commands', 'odom', 'posture', 'cmd_vel')
-BRIDGE_TOPICS = ('clock', 'joint_states', 'imu', 'ground_truth/wheel_slip',
+BRIDGE_TOPICS = ('clock', 'joint_states', 'imu', 'ground_truth/odom', 'ground_truth/wheel_slip',
                  *(f'contact_forces/{leg}' for leg in ('fl', 'fr', 'rl', 'rr')))
 
 
@@ -216,8 +215,7 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         recorder = TopicRecorder(node, bag if live_sink is None else Tee(bag, live_sink),
                                  on_clock)
         for topic, type_name in KNOWN_TOPICS.items():
-            if topic != GATE_TOPIC:
-                recorder.subscribe(topic, type_name)
+            recorder.subscribe(topic, type_name)
 
         def on_truth(data: bytes) -> None:
             msg = deserialize_message(data, odometry_cls)
@@ -256,11 +254,11 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         start('hylos_sim_bridge', 'sim_bridge')
         _wait_for_nodes(executor, node, processes, ('sim_bridge',), recorder)
         # The bridge republishes t_0 while it waits: once the recorder has every sensor
-        # topic, the gate opens.
+        # topic, the second observer opens the start gate.
         _wait_until(executor, processes, lambda: all(
             recorder.counts[recorder.resolve(t)] for t in BRIDGE_TOPICS), START_TIMEOUT,
             'the recorder did not hear t_0 on ' + ', '.join(BRIDGE_TOPICS))
-        recorder.subscribe(GATE_TOPIC, KNOWN_TOPICS[GATE_TOPIC], also=on_truth)
+        node.create_subscription(odometry_cls, 'ground_truth/odom', on_truth, 10, raw=True)
         phase('sim_bridge up')
         announced = False
 
@@ -382,7 +380,7 @@ def _wait_for_last_step(executor, processes, recorder, end_time: float) -> None:
     """Spin until every per-step topic has a message stamped at or after ``end_time``
     (the bridge steps on meanwhile); warns after END_TIMEOUT wall seconds."""
     end_ns = round(end_time * 1e9)
-    topics = [recorder.resolve(t) for t in (GATE_TOPIC, *NODE_TOPICS, *BRIDGE_TOPICS)]
+    topics = [recorder.resolve(t) for t in (*NODE_TOPICS, *BRIDGE_TOPICS)]
 
     def behind() -> list[str]:
         return [t for t in topics if recorder.last_stamps.get(t, -1) < end_ns]

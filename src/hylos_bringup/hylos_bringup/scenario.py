@@ -396,8 +396,9 @@ def node_parameters(scenario: Scenario) -> dict[str, dict]:
     """Per node, the parameters set on top of nodes.yaml (``-p name:=value``)."""
     params = {name: {'use_sim_time': True} for name in NODES}
     bridge = params['sim_bridge']
-    # The recorder subscribes to ground_truth/odom: the bridge holds t_0 until it listens.
-    bridge.update({'mode': 'lockstep', 'startup_observers': 1,
+    # run_scenario's recorder and its tip-over watch, created once the recorder has heard
+    # every sensor topic, subscribe to ground_truth/odom: t_0 is held until both listen.
+    bridge.update({'mode': 'lockstep', 'startup_observers': 2,
                    'terrain.type': scenario.terrain.kind, 'seed': scenario.seed,
                    'gui': scenario.gui,
                    'start.x': scenario.start[0], 'start.y': scenario.start[1],

@@ -51,15 +51,16 @@ sim_bridge:
   startup_timeout:
     type: double
     default_value: 60.0
-    description: 'lockstep: wall seconds to hold t_0 for a first command (run time)'
+    description: 'wall seconds to hold t_0 for a first command (run time), both modes'
     validation:
       bounds<>: [0.1, 3600.0]
   startup_observers:
     type: int
     default_value: 0
     description: >-
-      lockstep: also hold t_0 until ground_truth/odom has this many matched subscriptions
-      (the scenario runner sets 1, its recorder), so no run starts before it is heard
+      also hold t_0 until ground_truth/odom has this many matched subscriptions (the
+      scenario runner sets 2: its recorder and its tip-over watch), so no run starts
+      before it is heard
     read_only: true
     validation:
       bounds<>: [0, 16]

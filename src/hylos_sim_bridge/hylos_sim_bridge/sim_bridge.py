@@ -14,9 +14,9 @@ leg and wheel rates and hold the steering: a dead solver must not drive the rove
 it and step the physics to t_k+1. At start t_0 is republished
 until the first command stamped t_0 arrives and ``startup_observers`` subscribers listen on
 ``ground_truth/odom`` (a recorder), or ``startup_timeout`` passes; then t_0 is published
-once more and the run goes on once every subscriber has acknowledged it (at most
-``STARTUP_ACK_TIMEOUT``), so that a recorder holds the whole run. ``realtime``:
-step at wall-clock pace and apply each command when it arrives; a command older than
+once more, so that the observers record it, and the run goes on. ``realtime``: the
+same hold of t_0 (a restarted bridge runs no sim time before the controller hears it),
+then step at wall-clock pace and apply each command when it arrives; a command older than
 ``command_timeout`` stops the legs and wheels. The node is event driven (a subscription
 and a steady wall-clock timer), so it runs in its own process or in a shared executor;
 its own process spins the suite's lean executor (``hylos_common.node``), as the
@@ -39,7 +39,6 @@ from hylos_description.rotations import quaternion_from_rpy
 from hylos_description.urdf import robot_urdf
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -52,7 +51,6 @@ from hylos_sim_bridge.visualization import WORLD_FRAME, LinkTreeTf, terrain_mark
 from hylos_sim_bridge.world import Friction, HylosWorld, SensorNoise
 
 TIMER_PERIOD = 0.02          # wall seconds between time-out checks
-STARTUP_ACK_TIMEOUT = 2.0    # wall seconds for the subscribers to acknowledge the last t_0
 REPUBLISH_PERIOD = 0.1       # wall seconds between repeats of t_0 at start-up
 EXTRA_DIAGNOSTICS_PERIOD = 0.1   # sim seconds between diagnostics sent on a rejection
 LOG_THROTTLE = 2.0           # wall seconds between two log lines of one kind
@@ -177,8 +175,8 @@ class SimBridge(SuiteNode):
         self._step_timeouts = 0
         self._stopped_on_timeout = False   # lockstep: the last step had no command
         self._differing = 0
-        self._started = self.mode == 'realtime'
-        self._first_command = False   # lockstep: t_0 answered, waiting for the observers
+        self._started = False         # both modes hold t_0 until the controller answers
+        self._first_command = False   # t_0 answered, waiting for the observers
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall_start = time.monotonic()
         self._published_at = time.monotonic()
@@ -425,42 +423,20 @@ class SimBridge(SuiteNode):
         self._last_command_ns = stamp
         self._accepted += 1
         self._stopped_on_timeout = False
-        if self.mode == 'lockstep':
-            if not self._started:
-                self._first_command = True   # applied by the timer once the observers listen
-                return
+        if not self._started:
+            self._first_command = True   # the timer starts the run once the observers listen
+        elif self.mode == 'lockstep':
             self._advance()
-
-    def _wait_for_acknowledgements(self) -> None:
-        """Until every matched subscriber of the sensor topics has t_0 (reliable QoS), or
-        STARTUP_ACK_TIMEOUT: keep-last 10 would drop it for a late reader within 10 steps."""
-        deadline = time.monotonic() + STARTUP_ACK_TIMEOUT
-        for publisher in (self.pub_clock, self.pub_joints, self.pub_imu, *self.pub_forces,
-                          self.pub_odom, self.pub_slip):
-            left = deadline - time.monotonic()
-            if left <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
-                self.diagnostics.event('startup_unacknowledged', 'a subscriber of '
-                                       f'{publisher.topic_name} did not acknowledge t_0 '
-                                       f'within {STARTUP_ACK_TIMEOUT:g} s')
-                return
 
     def _observed(self) -> bool:
         return self.pub_odom.get_subscription_count() >= self.startup_observers
 
     def _on_timer(self) -> None:
         now = time.monotonic()
-        if self.mode == 'realtime':
-            if (self._last_command_ns is None or self.stamp_ns - self._last_command_ns
-                    > self._timeouts['command_timeout'] * NANO):
-                # Safety stop: legs and wheels halt, steering holds its last target.
-                self._rates = np.zeros(16)
-            self._advance()
-            return
         if not self._started:
             if self._first_command and self._observed():
                 # Publish t_0 once more so the observers record it, then go.
                 self._publish_messages()
-                self._wait_for_acknowledgements()
                 self._started = True
                 self._advance()
             elif now - self._wall_start > self._timeouts['startup_timeout']:
@@ -475,6 +451,13 @@ class SimBridge(SuiteNode):
                 self._last_republish = now
                 self._publish_messages()
                 self._publish_diagnostics()
+            return
+        if self.mode == 'realtime':
+            if (self._last_command_ns is None or self.stamp_ns - self._last_command_ns
+                    > self._timeouts['command_timeout'] * NANO):
+                # Safety stop: legs and wheels halt, steering holds its last target.
+                self._rates = np.zeros(16)
+            self._advance()
             return
         if now - self._published_at > self._timeouts['step_timeout']:
             # docs/design.md, Pipeline and time: legs and wheels halt, the steering holds.
