@@ -185,8 +185,8 @@ def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mod
 @pytest.mark.xfail(strict=True, reason=(
     'issue 14: teleop does not make up the re-steering of each change of mode (about 0.35 s '
     'into the crab from straight ahead, 0.5 s into the spot turn from the crab, at the '
-    '4 rad/s steering rate): lock-step 87-92 % of the crab and 83-85 % of the turn; real '
-    'time on a machine at load 10, 18-36 % and 47-77 %'))
+    '4 rad/s steering rate): lock-step 84-89 % of the crab and 78-83 % of the turn; real '
+    'time on a machine at load 10, 10-54 % and 59-86 % (docs/teleop.md)'))
 @pytest.mark.closed_loop
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize('mode', MODES)
