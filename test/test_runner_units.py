@@ -114,6 +114,36 @@ def test_slope_pitch_is_negative_climbing_and_zero_across():
     assert metrics.slope_pitch(eta, math.pi, np.array([0.0]))[0] == pytest.approx(eta)
 
 
+def test_load_ratio_min_sees_what_the_mean_hides():
+    loads = np.full((100, 4), 30.0)
+    loads[40, 1], loads[41, 1] = 0.0, 60.0        # one wheel reads 0 N for one sample
+    ratios = metrics.load_ratio_min(loads)
+    assert ratios[0] == pytest.approx(1.0) and ratios[1] == pytest.approx(0.0)
+    assert metrics.load_spread(loads)['load_max_deviation'] < 0.01
+
+
+def test_steering_swings_count_sign_changes_beyond_the_threshold_only():
+    t = np.linspace(0.0, 10.0, 1001)
+    gamma = np.column_stack((0.2 * np.sin(t), 1.0 * np.sin(t), 0.5 + 0.0 * t,
+                             np.where(t < 5.0, 0.4, -0.1)))
+    # sin(t) over 10 s crosses +-0.3 from one side to the other three times.
+    assert metrics.steering_swings(gamma) == [0, 3, 0, 0]
+    assert metrics.steering_swings(gamma, threshold=0.05) == [3, 3, 0, 1]
+
+
+def test_advance_and_drift_against_the_plan():
+    s = np.linspace(0.0, 0.15, 51)
+    heading = math.radians(30.0)
+    along = np.array([math.cos(heading), math.sin(heading)])
+    across = np.array([-along[1], along[0]])
+    reference = np.outer(s, along) + [1.0, 2.0]
+    position = np.outer(0.9 * s, along) + np.outer(0.02 * np.sin(20 * s), across)
+    figures = metrics.advance_and_drift(position, reference, heading)
+    assert figures['advance_m'] == pytest.approx(0.9 * 0.15, abs=1e-3)
+    assert figures['advance_ratio'] == pytest.approx(0.9, abs=1e-2)
+    assert figures['sideways_drift_m'] == pytest.approx(0.02, abs=1e-3)
+
+
 def test_tipped_over_by_angle():
     assert metrics.tipped_over(np.radians([0.0, 50.0]), np.zeros(2), math.radians(45.0))
     assert not metrics.tipped_over(np.radians([0.0, 40.0]), np.zeros(2), math.radians(45.0))

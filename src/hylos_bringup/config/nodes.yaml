@@ -43,12 +43,22 @@ inverse_velocity_solver:
     sensor_timeout: 0.1               # s of node clock without joint_states: full stop
     watchdog_period: 0.01             # s, sensor time-out check
     damping: 0.01                     # m, max damping of a singular leg block of J~
-    hold_speed: 0.0001                # m/s, below it the steering is held
+    # The wheels steer for cmd_vel alone (locomotion), held below hold_speed of the
+    # contact speed it asks for: steered for the posture rates too (exact), a roll
+    # correction at the start of a slope run turned them by 1.7 rad; 1 cm/s is above the
+    # trajectory loop's standstill corrections.
+    steering: locomotion              # locomotion | exact
+    # On a tilted steering axis (38 deg off the normal in slope_45's posture) steering
+    # sweeps the contact sideways by r sin(tilt) per rad: a 0.008 rad step in one control
+    # step scrubbed the wheel at 3 cm/s and threw its load 5 -> 53 N. The steering rate
+    # is held so that this sweep stays below 0.2 of the contact speed.
+    steering_scrub: 0.2
+    hold_speed: 0.01                  # m/s
     exact_model: true                 # false: the printed paper (eq. 8-9), to compare
     contact_force_gain: 0.0007        # K_f of eq. 37 (m/s per N), tuned: see its spec
     contact_force_form: twist         # twist (d d^T, default) | per_wheel (the paper's)
     contact_force_time_constant: 0.057  # s, low-pass of f_n - f_0 (alpha = 0.15 at 100 Hz)
-    max_normal_speed: 0.02            # m/s, clip of s_n
+    max_normal_speed: 0.02            # m/s, clip of s_n (and s_t)
     # A wheel whose load falls below this share of f_0 is lifted: its leg pushes it to the
     # ground at lift_speed (model.control.lifted_wheel_correction), 0.3 m/s = L1 x the
     # 1.5 rad/s leg rate limit, the fastest a nominal leg extends.
@@ -56,6 +66,11 @@ inverse_velocity_solver:
     lift_speed: 0.3                   # m/s
     lift_delay: 0.02                  # s below the share before a wheel counts as lifted
     lift_acceleration: 2.0            # m/s^2, ramp of the lifted wheel's speed
+    # K_t (m/s per N s): traction shared in proportion to the normal loads, s_t the
+    # integral of the filtered share error (model.control.traction_correction). On slope_0
+    # the rear wheels otherwise kept twice the front ones' traction, 12 % more vertical
+    # load.
+    traction_gain: 0.001
     controller_commands: true         # also the ros2_control style */commands topics
     steer_before_drive: true          # hold the wheels while the steering changes mode
     cmd_vel_unstamped: false          # also plain Twist on cmd_vel_unstamped (teleop)

@@ -346,6 +346,7 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
                                         contact & finite_slip))
     summary.update(metrics.path_errors(t, position, path, final_ref,
                                        start_time=scenario.trajectory.start_time))
+    summary.update(motion_figures(columns, scenario))
     summary['final_heading_error_deg'] = float(np.degrees(
         math.remainder(columns['gt_yaw'][-1] - reference.yaw[-1], 2 * math.pi)))
     summary['trajectory_end_time_s'] = trajectory_end_time(scenario.trajectory)
@@ -385,6 +386,8 @@ def _windows(summary: dict, start: float, end: float, from_settle: list, path_st
         'by_segment': ([max(start, min(path_start, end)), end],
                        ('crab_', 'spot_turn_', 'steering_flips')),
     }
+    if 'motion_window_s' in summary:
+        groups['motion'] = (summary['motion_window_s'], ('motion_',))
     if odometry_t is not None:
         groups['odometry'] = ([float(odometry_t[0]), float(odometry_t[-1])],
                               ('odometry_', 'distance_travelled_m'))
@@ -394,6 +397,36 @@ def _windows(summary: dict, start: float, end: float, from_settle: list, path_st
             if key.startswith(prefixes):
                 windows[key] = span
     return windows
+
+
+def motion_figures(columns: dict, scenario: Scenario) -> dict:
+    """Whole-run figures over the motion phase, from ``trajectory.start_time`` to the
+    planned end (issue 8 item 1): the smallest load of each wheel over its own mean,
+    the steering swings (counted on a straight path only, where none should happen),
+    the attitude errors, and the advance and sideways drift against the plan."""
+    t = columns['t']
+    start, end = scenario.trajectory.start_time, trajectory_end_time(scenario.trajectory)
+    window = (t >= start) & (t <= end + 1e-9)
+    if np.count_nonzero(window) < 2 or scenario.trajectory.shape == 'none':
+        return {}
+    loads = np.column_stack([columns[f'load_{leg}'] for leg in LEGS])[window]
+    ratios = metrics.load_ratio_min(loads)
+    figures = {'motion_window_s': [float(start), float(end)],
+               'motion_load_ratio_min': float(min(ratios)),
+               'motion_load_ratio_min_per_wheel': ratios}
+    for name in ('roll', 'pitch'):
+        error = columns[f'gt_{name}'][window] - columns[f'desired_{name}'][window]
+        figures[f'motion_{name}_error_max_deg'] = float(np.degrees(np.max(np.abs(error))))
+    if scenario.trajectory.shape == 'straight':
+        gamma = np.column_stack([columns[f'steer_{leg}'] for leg in LEGS])[window]
+        swings = metrics.steering_swings(gamma)
+        figures['motion_steering_swings'] = int(sum(swings))
+        figures['motion_steering_abs_max_rad'] = float(np.nanmax(np.abs(gamma)))
+    position = np.column_stack((columns['gt_x'], columns['gt_y']))[window]
+    reference = np.column_stack((columns['ref_x'], columns['ref_y']))[window]
+    figures.update({f'motion_{key}': value for key, value in metrics.advance_and_drift(
+        position, reference, float(columns['ref_yaw'][window][0])).items()})
+    return figures
 
 
 def write_timeseries(columns: dict, path: str | Path) -> None:

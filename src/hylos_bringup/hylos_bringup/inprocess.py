@@ -163,7 +163,7 @@ class Pipeline:
         cmd_vel = self._cmd_vel_before(stamp)
         solver_forces = None
         if self.solver.contact_force_gain > 0.0:
-            solver_forces = np.asarray(reading.contact_force, dtype=float) @ normal
+            solver_forces = np.asarray(reading.contact_force, dtype=float)
             if not rate.any() and np.array_equal(target, posture):
                 solver_forces = None   # the posture controller holds (off): so do the legs
         legs = joints.reshape(4, 4)
@@ -171,8 +171,10 @@ class Pipeline:
             configuration = Configuration(roll=float(posture[0]), pitch=float(posture[1]),
                                           alpha=legs[:, 0], beta=legs[:, 1],
                                           gamma=legs[:, 2], normals=normal)
-            command = self.solver.solve(configuration, normal, cmd_vel, rate, solver_forces,
-                                        stamp)
+            command = self.solver.solve(
+                configuration, normal, cmd_vel, rate,
+                None if solver_forces is None else solver_forces @ normal, stamp,
+                solver_forces)
         except (ValueError, np.linalg.LinAlgError) as error:
             command = JointCommand(np.zeros(12), legs[:, 2].copy(), False, str(error))
         if not (np.isfinite(command.u).all() and np.isfinite(command.gamma).all()):

@@ -259,3 +259,47 @@ def locomotion_figures(t: np.ndarray, xy: np.ndarray, yaw: np.ndarray,
                     'spot_turn_ratio': worst[0] / worst[1],
                     'spot_turn_centre_drift_m': max(c[2] for c in turn)})
     return out
+
+
+def load_ratio_min(loads: np.ndarray) -> list[float]:
+    """Per wheel, the smallest of its vertical loads (n, 4) over its own mean load (a
+    mean hides a wheel that reads 0 N at moments; this does not)."""
+    loads = np.asarray(loads, dtype=float)
+    means = np.mean(loads, axis=0)
+    return [float(np.min(loads[:, i]) / means[i]) if means[i] > 0.0 else 0.0
+            for i in range(loads.shape[1])]
+
+
+def steering_swings(gamma: np.ndarray, threshold: float = 0.3) -> list[int]:
+    """Per wheel, how often the steering angle (n, 4) changes sign with |gamma| above
+    ``threshold`` (rad) on both sides: from above +threshold to below -threshold or back
+    (the small crossings of a wheel holding near zero do not count)."""
+    gamma = np.asarray(gamma, dtype=float)
+    counts = []
+    for column in gamma.T:
+        side, count = 0, 0
+        for value in column[np.isfinite(column)]:
+            now = 1 if value > threshold else -1 if value < -threshold else 0
+            if now and side and now != side:
+                count += 1
+            side = now or side
+        counts.append(count)
+    return counts
+
+
+def advance_and_drift(position: np.ndarray, reference: np.ndarray, heading: float) -> dict:
+    """Motion against the plan over a window, from its first sample: ``advance_m`` is the
+    displacement along ``heading`` (rad, the path's heading at the window's start) at the
+    window's end, ``advance_ratio`` that over the reference's own advance, and
+    ``sideways_drift_m`` the largest distance across ``heading`` between the rover's and
+    the reference's displacements."""
+    position = np.asarray(position, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    along = np.array([math.cos(heading), math.sin(heading)])
+    across = np.array([-along[1], along[0]])
+    moved, planned = position - position[0], reference - reference[0]
+    advance = float(moved[-1] @ along)
+    commanded = float(planned[-1] @ along)
+    return {'advance_m': advance,
+            'advance_ratio': advance / commanded if abs(commanded) > 1e-9 else math.nan,
+            'sideways_drift_m': float(np.max(np.abs((moved - planned) @ across)))}

@@ -48,10 +48,28 @@ inverse_velocity_solver:
       largest damping (m) of a leg block of J~ near a singularity (damped least squares)
     validation:
       bounds<>: [0.0, 1.0]
+  steering:
+    type: string
+    default_value: locomotion
+    description: >-
+      locomotion: the wheels steer for cmd_vel alone, nearest the last command, held below
+      hold_speed (posture motion of the legs does not turn them); exact: for the whole
+      xi_dot (eq. 32)
+    validation:
+      one_of<>: [[locomotion, exact]]
+  steering_scrub:
+    type: double
+    default_value: 0.2
+    description: >-
+      locomotion steering rate limit: the sideways speed at which steering sweeps the
+      contact point about a steering axis tilted off the contact normal (wheel radius x
+      sin of the tilt), over the wheel's contact speed; 0: no limit
+    validation:
+      bounds<>: [0.0, 10.0]
   hold_speed:
     type: double
-    default_value: 1.0e-4
-    description: in-plane wheel speed (m/s) below which the steering is held
+    default_value: 0.01
+    description: contact speed (m/s) asked by the steering rule below which the steering is held
     validation:
       bounds<>: [0.0, 1.0]
   exact_model:
@@ -88,10 +106,19 @@ inverse_velocity_solver:
       100 Hz); 0: unfiltered
     validation:
       bounds<>: [0.0, 1.0]
+  traction_gain:
+    type: double
+    default_value: 1.0e-3
+    description: >-
+      K_t (m/s per N s) of the friction share, s_t = K_t times the integral of the filtered
+      f_t - f_n sum f_t / sum f_n (and a fifth of it on the sideways forces, as a toe angle
+      while rolling); 0 disables it (needs contact_force_gain > 0)
+    validation:
+      bounds<>: [0.0, 0.01]
   max_normal_speed:
     type: double
     default_value: 0.02
-    description: clip (m/s) of the contact-force correction s_n
+    description: clip (m/s) of the contact-force correction s_n (and of s_t)
     validation:
       bounds<>: [0.0, 0.2]
   lift_load_fraction:

@@ -243,3 +243,61 @@ def test_spot_turn_steering_is_tangent_and_unique_in_the_range():
     hip_x, hip_y = GEOMETRY.lx / 2 + GEOMETRY.l1, GEOMETRY.ly / 2
     expected = np.arctan(hip_x / hip_y)
     np.testing.assert_allclose(np.abs(turns[0].gamma), expected, atol=0.02)
+
+
+def test_locomotion_steering_ignores_posture_motion_and_holds_below_hold_speed():
+    """steering_xi_dot: the wheels head along the commanded motion; a roll rate (which the
+    exact rule answers with gamma = +-pi/2) leaves them there, and the leg rates still
+    realise the whole xi_dot except the lateral slip of the roll."""
+    c = Configuration.nominal(GEOMETRY)
+    forward = xi(rho=(0.03, 0, 0))
+    rolling = forward + xi(phi=(0.2, 0, 0))
+    fed, solution = steady_state(c, rolling, steering_xi_dot=forward)
+    np.testing.assert_allclose(solution.gamma, 0.0, atol=1e-12)
+    slip = slip_velocity(GEOMETRY, fed, rolling[:6], solution.joint_rates)
+    np.testing.assert_allclose(slip[:, [0, 2]], 0.0, atol=1e-10)  # rolling and normal rows
+    assert np.max(np.abs(slip[:, 1])) > 0.01                      # the roll slips sideways
+    assert solution.success and solution.reason == 'ok'
+    # Crab motion steers every wheel the same way; below hold_speed gamma is held.
+    crab = xi(rho=(0.02, 0.02, 0))
+    _, turned = steady_state(c, crab + xi(phi=(0.2, 0, 0)), steering_xi_dot=crab)
+    np.testing.assert_allclose(turned.gamma, np.pi / 4, atol=1e-9)
+    held = Configuration.make(geometry=GEOMETRY, gamma=np.full(4, 0.3))
+    creep = solve_inverse_velocity(GEOMETRY, held, rolling, hold_speed=0.05,
+                                   steering_xi_dot=forward)
+    np.testing.assert_array_equal(creep.gamma, 0.3)
+
+
+def test_tangential_slip_is_taken_off_the_rolling_speed():
+    c = Configuration.nominal(GEOMETRY)
+    forward = xi(rho=(0.05, 0, 0))
+    s_t = np.array([0.002, -0.001, 0.0, 0.004])
+    solution = solve_inverse_velocity(GEOMETRY, c, forward, tangential_slip=s_t)
+    np.testing.assert_allclose(solution.u.reshape(4, 3)[:, 2], (0.05 - s_t) / R, atol=1e-12)
+    slip = slip_velocity(GEOMETRY, c, forward[:6], solution.joint_rates)
+    np.testing.assert_allclose(slip[:, 0], s_t, atol=1e-12)
+    with pytest.raises(ValueError):
+        solve_inverse_velocity(GEOMETRY, c, forward, tangential_slip=np.zeros(3))
+    assert not solve_inverse_velocity(GEOMETRY, c, forward,
+                                      tangential_slip=np.full(4, np.nan)).success
+
+
+def test_steer_scrub_limits_the_steering_rate_on_a_tilted_axis_only():
+    """steer_scrub: about a steering axis tilted off the contact normal, turning the wheel
+    sweeps its contact point sideways by r sin(tilt) per radian; gamma moves from the
+    previous command by at most steer_scrub x contact speed / (r sin(tilt))."""
+    crab = xi(rho=(0.03, 0.03, 0))
+    speed, scrub, tilt = np.hypot(0.03, 0.03), 0.2 * 0.01, 0.5
+    level = Configuration.nominal(GEOMETRY)
+    free = solve_inverse_velocity(GEOMETRY, level, crab, steering_xi_dot=crab,
+                                  steer_scrub=scrub)
+    np.testing.assert_allclose(free.gamma, np.pi / 4, atol=1e-9)   # upright axes: no sweep
+    tilted = Configuration.nominal(
+        GEOMETRY, normals=np.tile([np.sin(tilt), 0.0, np.cos(tilt)], (4, 1)))
+    limited = solve_inverse_velocity(GEOMETRY, tilted, crab, steering_xi_dot=crab,
+                                     steer_scrub=scrub)
+    step = scrub * speed / (R * np.sin(tilt))
+    assert 0.0 < step < np.pi / 8
+    np.testing.assert_allclose(limited.gamma, step, rtol=1e-6)
+    unlimited = solve_inverse_velocity(GEOMETRY, tilted, crab, steering_xi_dot=crab)
+    assert np.all(unlimited.gamma > 0.5)

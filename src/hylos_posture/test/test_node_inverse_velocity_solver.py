@@ -25,6 +25,7 @@ from hylos_posture.model.velocity import slip_velocity
 from hylos_posture.nodes.common import plane_quaternion
 from hylos_posture.nodes.inverse_velocity_solver import (
     CMD_VEL_RESYNC,
+    MAX_TOE,
     CmdVelSync,
     InverseVelocitySolver,
     InverseVelocitySolverCore,
@@ -200,6 +201,7 @@ def test_yaw_rate_gives_tangent_steering():
 
 def test_roll_rate_needs_steering_and_does_not_slip_once_fed_back():
     core = InverseVelocitySolverCore(GEOMETRY)
+    core.steering = 'exact'
     pi_dot = np.array([0.1, 0, 0, 0, 0, 0, 0])
     first = core.solve(nominal(), NORMAL, np.zeros(3), pi_dot)
     assert np.max(np.abs(first.gamma)) > 1.0
@@ -207,6 +209,62 @@ def test_roll_rate_needs_steering_and_does_not_slip_once_fed_back():
     fed_back = nominal(first.gamma)
     second = core.solve(fed_back, NORMAL, np.zeros(3), pi_dot)
     assert residual(fed_back, np.zeros(3), pi_dot, second) < 1e-6
+
+
+def test_locomotion_steering_holds_the_wheels_under_posture_motion():
+    """The default rule: a roll rate at standstill, or under a cmd_vel below hold_speed,
+    does not turn the wheels; a cmd_vel above it steers them along it."""
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.hold_speed = 0.005
+    pi_dot = np.array([0.1, 0, 0, 0, 0, 0, 0])
+    for cmd_vel in (np.zeros(3), np.array([0.002, 0.003, 0.0])):
+        command = core.solve(nominal(), NORMAL, cmd_vel, pi_dot)
+        np.testing.assert_array_equal(command.gamma, 0.0)
+        assert np.max(np.abs(command.u.reshape(4, 3)[:, :2])) > 1e-3
+    crab = core.solve(nominal(), NORMAL, np.array([0.02, 0.02, 0.0]), pi_dot)
+    np.testing.assert_allclose(crab.gamma, np.pi / 4, atol=1e-9)
+
+
+def test_traction_share_integrates_towards_equal_friction_ratios():
+    """s_t integrates K_t (f_t - f_n sum f_t / sum f_n) over the stamps: the wheel pushing
+    more than its share turns slower, the sum stays zero, a restart zeroes it."""
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain = 1e-9
+    core.traction_gain = 1e-3
+    f_0, _ = core.reference_forces(nominal())
+    forces = np.column_stack((np.array([10.0, 10.0, 20.0, 20.0]), np.zeros(4), f_0))
+    rates = []
+    for k in range(3):
+        command = core.solve(nominal(), NORMAL, np.array([0.05, 0.0, 0.0]), np.zeros(7),
+                             f_0, (k + 1) * 10 * MS, forces)
+        rates.append(command.u.reshape(4, 3)[:, 2])
+    np.testing.assert_allclose(rates[0], 0.05 / R, atol=1e-12)   # the integral starts at 0
+    step = 1e-3 * 0.01 * np.array([-5.0, -5.0, 5.0, 5.0])
+    np.testing.assert_allclose(rates[1], (0.05 - step) / R, atol=1e-9)
+    np.testing.assert_allclose(rates[2], (0.05 - 2 * step) / R, atol=1e-9)
+    core.reset_force_filter()
+    command = core.solve(nominal(), NORMAL, np.array([0.05, 0.0, 0.0]), np.zeros(7), f_0,
+                         40 * MS, forces)
+    np.testing.assert_allclose(command.u.reshape(4, 3)[:, 2], 0.05 / R, atol=1e-12)
+
+
+def test_sideways_share_steers_a_toe_of_at_most_max_toe():
+    """The sideways friction share leans each rolling wheel's heading (a toe angle); an
+    internal sideways force no toe relieves must not wind the integral up beyond MAX_TOE
+    of the commanded speed, however long it lasts."""
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain = 1e-9
+    core.traction_gain = 1e-2
+    f_0, _ = core.reference_forces(nominal())
+    # The left wheels pushed left, the right ones right: a squeeze, zero in sum.
+    forces = np.column_stack((np.zeros(4), 20.0 * np.array([1.0, -1.0, 1.0, -1.0]), f_0))
+    speed = 0.03
+    for k in range(400):
+        command = core.solve(nominal(), NORMAL, np.array([speed, 0.0, 0.0]), np.zeros(7),
+                             f_0, (k + 1) * 10 * MS, forces)
+    toe = np.abs(command.gamma)
+    assert np.all(toe > 0.5 * MAX_TOE)        # it did steer against the squeeze
+    np.testing.assert_allclose(toe, MAX_TOE, rtol=0.02)
 
 
 def test_contact_force_correction_acts_on_the_twist_mode_only():
@@ -449,13 +507,16 @@ def run_shuffled(node, probe, executor):
     return out
 
 
-def test_node_same_stamped_inputs_give_the_same_commands_whatever_the_arrival(rig):
+def test_node_same_stamped_inputs_give_the_same_commands_whatever_the_arrival():
     """docs/design.md, Pipeline and time: the cmd_vel of t_k-1 (waited for), the forces of
     t_k (waited for) and repeats of t_0 (no state advances) make the commands a function of
-    the stamped inputs alone. Before the wait, a late cmd_vel left t_k on the cmd_vel of t_k-2."""
-    reference = run_in_order(*rig)
-    assert rig[0].core.contact_force_gain > 0.0
-    with solver_rig() as shuffled:
+    the stamped inputs alone. Before the wait, a late cmd_vel left t_k on the cmd_vel of t_k-2.
+    The exact steering rule, so that the roll rate shows in the steering too."""
+    exact = Parameter('steering', value='exact')
+    with solver_rig(exact) as rig:
+        reference = run_in_order(*rig)
+        assert rig[0].core.contact_force_gain > 0.0
+    with solver_rig(exact) as shuffled:
         result = run_shuffled(*shuffled)
     for k, (a, b) in enumerate(zip(reference, result, strict=True)):
         np.testing.assert_array_equal(a[0], b[0], err_msg=f'u at t_{k}')

@@ -26,5 +26,15 @@ metrics:
 # Slower posture gains than hylos.yaml's (tuned for the asymmetric ramps): with 10/s
 # the loads on the cross slope chattered between diagonal pairs once the roll converged.
 parameters:
+  # No crab correction and a slow heading loop: the slope posture tilts the steering
+  # axes far off the contact normal (38 deg on slope_0, where the legs shift the
+  # support under the centre of mass; 30 deg across slope_90's zero roll), so steering
+  # a wheel by gamma first moves the platform sideways by about r sin(tilt) gamma
+  # (0.037 m/rad) the wrong way. The lateral loop then has a zero at v / 0.037 m (0.8
+  # rad/s at 0.03 m/s): at the default gains it swung the wheels from lock to lock and
+  # the loads chattered 0 -> 100 N; at 0.3/s on slope_45 the crab towards the path
+  # still unbalanced the loads by 12 %. Straight, the rover drifts no more than it is.
+  trajectory_controller:
+    gains: [1.0, 0.0, 0.3]
   posture_controller:
     gains: [2.0, 2.0, 1.0, 0.5, 0.5, 0.5, 0.5]

@@ -196,3 +196,27 @@ def lifted_wheel_correction(lifted, speed: float) -> np.ndarray:
     if not (np.isfinite(speed) and speed >= 0.0):
         raise ValueError(f'speed must be finite and non-negative, got {speed!r}')
     return np.where(lifted, -float(speed), 0.0)
+
+
+def traction_correction(f_t, f_n, k_t) -> np.ndarray:
+    """s_t (4,), m/s: the tangential slip commanded to share the traction in proportion
+    to the normal loads, s_t = K_t (f_t - f_n sum(f_t) / sum(f_n)). The inverse velocity
+    solver takes s_t off each wheel's rolling speed (omega = (t_i . V_i - s_t) / r), so a
+    wheel that pushes more than its share turns a little slower and gives the rest back.
+
+    Why: statics (eq. 15) fixes the sum of the traction forces but not how the wheels
+    share it, and velocity-driven wheels on static friction keep the share they were
+    loaded with. On a 30 deg slope the rear wheels, heavier at the start, went on
+    pushing twice as hard as the front ones, which put 12 % of the weight more on them
+    (the friction has a vertical component) after the posture had equalised the normal
+    loads. Equal f_t / f_n also keeps every wheel equally far from sliding. The sum of
+    f_t is left to statics: sum(s_t) is zero for equal normal loads.
+    """
+    f_t, f_n = _vector(f_t, 4, 'f_t'), _vector(f_n, 4, 'f_n')
+    k_t = float(k_t)
+    if not (np.isfinite(k_t) and k_t >= 0.0):
+        raise ValueError('k_t must be finite and non-negative')
+    total = float(np.sum(f_n))
+    if total <= 0.0:
+        return np.zeros(4)
+    return k_t * (f_t - f_n * float(np.sum(f_t)) / total)

@@ -38,6 +38,9 @@ import numpy as np
 from .kinematics import Configuration, LegKinematics
 from .velocity import joint_jacobian, locomotion_matrix
 
+# rad beyond the steering range within which locomotion steering clips rather than
+# flips to the other root (a lateral slip of at most sin(0.25) of the wheel speed).
+EDGE_MARGIN = 0.25
 _LEG_ROWS = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 _LEG_COLUMNS = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
@@ -136,7 +139,8 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
     vx, vy, vz = v
     wx, wy, wz = w
     (damping2, threshold2, low, high, hold_speed, tolerance, max_evaluations,
-     hysteresis) = options
+     hysteresis) = options[:8]
+    steer_twist = options[8]
     current, reference = current
     # n in the steering basis e1 = y_p, e2 = a x y_p = (sab, 0, -cab), a = -(cab, 0, sab).
     n2 = nx * sab - nz * cab
@@ -209,9 +213,51 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
                 best, cost = candidate, candidate_cost
         return (best, True) if best is not None else (min(max(root, low), high), False)
 
-    gamma, state = current, evaluate(current)
-    evaluations, reachable = 1, True
-    if math.hypot(state[1], state[2]) >= hold_speed and abs(state[0]) > tolerance:
+    if steer_twist is not None:
+        # Locomotion steering: the heading of the point under the wheel's centre as the
+        # commanded platform twist alone moves it; the legs' own motion (posture rates,
+        # s_n) does not turn the wheel, and below hold_speed gamma is held.
+        (svx, svy, svz), (swx, swy, swz), sideways, scrub = steer_twist
+        previous = reference
+        px, py, pz = paper_point
+        e1v = svy + swz * px - swx * pz
+        e2v = sab * (svx + swy * pz - swz * py) - cab * (svz + swx * py - swy * px)
+        gamma, reachable = previous, True
+        speed = math.hypot(e1v, e2v)
+        if speed >= hold_speed:
+            # A commanded sideways speed of the wheel along its axis y (= l_i) at the
+            # previous angle: a small toe angle while it rolls.
+            e1v += sideways * math.cos(previous)
+            e2v += sideways * math.sin(previous)
+            # The root nearest the previous command (a reversed one paying hysteresis,
+            # as in branch), clipped to the range when it is within EDGE_MARGIN outside
+            # it: a heading near +-pi/2 has both roots near the range ends, and flipping
+            # between them swung the wheels lock to lock.
+            root, gamma, cost = math.atan2(-e1v, e2v), None, math.inf
+            for turn in (-2, -1, 0, 1, 2):
+                candidate = root + turn * math.pi
+                if not low - EDGE_MARGIN <= candidate <= high + EDGE_MARGIN:
+                    continue
+                reversed_ = math.sin(candidate) * e1v - math.cos(candidate) * e2v < 0.0
+                candidate_cost = abs(candidate - previous) + (hysteresis if reversed_
+                                                              else 0.0)
+                if candidate_cost < cost:
+                    gamma, cost = candidate, candidate_cost
+            if gamma is None:
+                gamma, reachable = branch(e1v, e2v)
+            gamma = min(max(gamma, low), high)
+            if scrub is not None:
+                # |n x a| = sin(tilt); n . a = -n3.
+                offset = radius * math.sqrt(max(1.0 - n3 * n3, 0.0))
+                if offset > 1e-9:
+                    step = scrub * speed / offset
+                    gamma = min(max(gamma, previous - step), previous + step)
+        state, evaluations = evaluate(gamma), 1
+    else:
+        gamma, state = current, evaluate(current)
+        evaluations, reachable = 1, True
+    if steer_twist is None and math.hypot(state[1], state[2]) >= hold_speed and \
+            abs(state[0]) > tolerance:
         previous, previous_state = gamma, state
         gamma, reachable = branch(state[1], state[2])
         state = evaluate(gamma)
@@ -323,14 +369,17 @@ BRANCH_HYSTERESIS = 0.3
 def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
                            damping: float = 0.01, singular_threshold: float = 0.02,
                            exact: bool = True, hold_speed: float = 1e-4,
-                           limit: bool = True, normal_slip=None, max_iterations: int = 12,
-                           tolerance: float = 1e-11, branch_reference=None,
-                           branch_hysteresis: float = BRANCH_HYSTERESIS
+                           limit: bool = True, normal_slip=None, tangential_slip=None,
+                           steering_xi_dot=None, lateral_slip=None, steer_scrub=None,
+                           max_iterations: int = 12, tolerance: float = 1e-11,
+                           branch_reference=None, branch_hysteresis: float = BRANCH_HYSTERESIS
                            ) -> InverseVelocitySolution:
     """u = -(J~^-1 L~) xi_dot (eq. 31) and gamma from l_i . v_s = 0 (eq. 32).
 
     xi_dot (10,) = (rho_dot in the yaw-aligned world frame, phi_dot, e_dot).
-    normal_slip (4,) is the commanded s_n (eq. 37), zero by default. damping (m) is the
+    normal_slip (4,) is the commanded s_n (eq. 37), zero by default; tangential_slip
+    (4,) a commanded s_t along t_i, taken off the rolling speed: omega = (t_i . V_i -
+    s_t) / r (model.control.traction_correction). damping (m) is the
     largest damping of a leg block whose smallest singular value is below
     singular_threshold (m). hold_speed (m/s): below this in-plane contact speed the
     current gamma is held (tan gamma is 0/0 there). The gamma fixed point stops when the
@@ -339,6 +388,20 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
     branch_reference (4,): the gamma each leg's steering branch is chosen near (the last
     command; None: the current gamma), branch_hysteresis (rad) what a reversed root
     must be nearer by (module docstring).
+    steering_xi_dot (10,), when given, steers the wheels for that state velocity instead
+    (the locomotion part of xi_dot: posture motion of the legs must not turn the wheels,
+    DESIGN.md sec. 3): gamma_i heads the point under the wheel centre (eq. 8) along the
+    velocity it gets from that platform twist, held below hold_speed; u is then solved for
+    the whole xi_dot at that gamma, and the lateral slip of the leg motion is left in the
+    residual; the branch reference (the last commanded angles) is what that rule holds
+    and the root it stays nearest, so that a steering servo's lag cannot flip the
+    choice. lateral_slip (4,): a sideways speed (m/s) along each wheel's axis added to
+    the heading it steers for while it rolls (a toe angle). steer_scrub (s), when given,
+    limits each wheel's change of gamma from the branch reference to steer_scrub times
+    its contact speed over the distance r sin(tilt) of the contact point from the
+    steering axis (tilt: the axis off the contact normal): steering about a tilted axis
+    sweeps the contact sideways by that distance per radian, a slip the legs cannot take
+    up (the solver passes its scrub ratio times the control period).
     With limit, the whole xi_dot (and s_n) is scaled so that every |u| stays within the
     rate limits of the geometry. Raises ValueError only for wrong shapes; bad numbers or
     a degenerate wheel return u = 0, the current gamma, success False and a reason.
@@ -353,12 +416,33 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
         if normal_slip.shape != (4,):
             raise ValueError(f'normal_slip must have shape (4,), got {normal_slip.shape}')
         slips = normal_slip.tolist()
+    if tangential_slip is None:
+        spins = [0.0] * 4
+    else:
+        tangential_slip = np.asarray(tangential_slip, dtype=float)
+        if tangential_slip.shape != (4,):
+            raise ValueError(f'tangential_slip must have shape (4,), got '
+                             f'{tangential_slip.shape}')
+        spins = tangential_slip.tolist()
     xi = xi_dot.tolist()
+    steering = []
+    if steering_xi_dot is not None:
+        steering = np.asarray(steering_xi_dot, dtype=float)
+        if steering.shape != (10,):
+            raise ValueError(f'steering_xi_dot must have shape (10,), got {steering.shape}')
+        steering = steering.tolist()
     # One sum is finite exactly when every term is (NaN and inf propagate).
-    if not math.isfinite(sum(xi) + sum(slips)):
-        return _failure(configuration, 'non-finite xi_dot or normal_slip')
+    if not math.isfinite(sum(xi) + sum(slips) + sum(spins) + sum(steering)):
+        return _failure(configuration, 'non-finite xi_dot, slips or steering_xi_dot')
     c = configuration
     v, w = _platform_twist(c.roll, c.pitch, xi)
+    steer_twist = None
+    if steering:
+        steer_twist = _platform_twist(c.roll, c.pitch, steering)
+        sideways = [0.0] * 4 if lateral_slip is None else \
+            np.asarray(lateral_slip, float).reshape(4).tolist()
+        if not math.isfinite(sum(sideways)):
+            return _failure(configuration, 'non-finite lateral_slip')
     l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
     options = (damping * damping, singular_threshold * singular_threshold,
                geometry.steer_min, geometry.steer_max, hold_speed, tolerance, max_iterations,
@@ -379,14 +463,17 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
             leg = (sab, cab, hips[i][0] + l1 * ca + l2 * cab, hips[i][1], l1 * sa + l2 * sab,
                    -(l1 * sa + l2 * sab), l1 * ca + l2 * cab, -l2 * sab, l2 * cab,
                    nx, ny, nz, xi[6 + i], slips[i], (current, references[i]))
-            legs.append(_solve_leg(leg, v, w, radius, exact, options))
+            twist = None if steer_twist is None else (*steer_twist, sideways[i], steer_scrub)
+            legs.append(_solve_leg(leg, v, w, radius, exact, (*options, twist)))
     except (FloatingPointError, ZeroDivisionError) as error:
         return _failure(c, str(error))
     u = []
     peak = residual = largest = 0.0
     smallest = math.inf
     leg_rate, wheel_rate = geometry.leg_rate, geometry.wheel_rate
-    for ad, bd, omega, _, lateral, normal, high, low, _, _, _ in legs:
+    for (ad, bd, omega, _, lateral, normal, high, low, _, _, _), spin in zip(legs, spins,
+                                                                            strict=True):
+        omega -= spin / radius
         u += (ad, bd, omega)
         peak = max(peak, abs(ad) / leg_rate, abs(bd) / leg_rate, abs(omega) / wheel_rate)
         residual = max(residual, abs(lateral), abs(normal))
@@ -405,7 +492,7 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
         reasons.append('damped near a singular leg')
     if not all(leg[10] for leg in legs):
         reasons.append('steering angle outside the steering range')
-    if residual > 1e3 * tolerance:
+    if residual > 1e3 * tolerance and steer_twist is None:
         reasons.append(f'lateral slip {residual:.1e} m/s left: no exact steering angle')
     rates = [0.0] * 16
     for column, rate in zip(_U_COLUMNS, u, strict=True):

@@ -27,6 +27,7 @@ Safety (docs/design.md): stale cmd_vel stops the horizontal motion; stale
 posture_rate or sensors stop everything (zero rates, steering held).
 """
 
+import math
 import sys
 from collections import deque
 from collections.abc import Callable
@@ -59,9 +60,10 @@ from hylos_posture.model.control import (
     lifted_wheels,
     reference_normal_forces,
     stance_twist_mode,
+    traction_correction,
 )
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
-from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.locomotion import steering_alignment
 from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.state_velocity import state_velocity
@@ -71,6 +73,13 @@ NAN = float('nan')
 # rad (and unit-normal components): f_0 and the twist mode d change by well under 1 %
 # within this.
 F0_REUSE_TOLERANCE = 2e-3
+# Share of traction_gain on the sideways friction (a toe angle): at the full gain the
+# rear axle's sideways forces swung +-10 N on slope_90 and a wheel touched 0 N.
+LATERAL_SHARE = 0.2
+# rad, the largest toe angle the sideways share may steer (anti-windup): on slope_0 the
+# sideways forces are internal (the stance squeezes the ground), no toe relieves them, and
+# the integral wound up to 0.38 rad of toe, lost 12 % of the advance and swung the loads.
+MAX_TOE = 0.05
 MAX_FORCE_FILTER_GAP = 100_000_000  # ns; a longer stamp gap restarts the force filter
 SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
 # Solves in a row that found the cmd_vel of their previous step before a source that timed
@@ -120,10 +129,15 @@ class InverseVelocitySolverCore:
         self.lift_acceleration = 2.0
         self.force_time_constant = 0.0
         self.align_steering = True   # re-steer before the wheels drive (model.locomotion)
+        self.traction_gain = 0.0
+        self.steering = 'locomotion'
+        self.steering_scrub = 0.0
         self._f0_cache = None
+        self._steer_stamp = None    # stamp ns of the previous solve (steering rate limit)
         self._force_error = None    # (stamp ns, low-passed f_n - f_0)
         self._lifted_since = np.full(4, -1, dtype=np.int64)   # stamp ns, -1: on the ground
         self._gamma_command = None  # the last solved steering: the branch reference
+        self._traction_slip = None  # (stamp ns, s_t)
 
     def configure(self, values: dict) -> None:
         """The solve's settings from the node's parameter values (its spec's names): one
@@ -135,6 +149,9 @@ class InverseVelocitySolverCore:
         self.contact_force_gain = float(values['contact_force_gain'])
         self.contact_force_form = str(values['contact_force_form'])
         self.force_time_constant = float(values['contact_force_time_constant'])
+        self.traction_gain = float(values['traction_gain'])
+        self.steering = str(values['steering'])
+        self.steering_scrub = float(values['steering_scrub'])
         self.max_normal_speed = float(values['max_normal_speed'])
         self.lift_load_fraction = float(values['lift_load_fraction'])
         self.lift_speed = float(values['lift_speed'])
@@ -157,9 +174,28 @@ class InverseVelocitySolverCore:
         self._force_error = None if stamp is None else (stamp, filtered)
         return filtered
 
+    def integrated_traction_slip(self, stamp: int | None, error: np.ndarray,
+                                 bound: np.ndarray) -> np.ndarray:
+        """s_t = K_t times the integral over stamp time of the traction error (N), each
+        element clipped to +-``bound`` (m/s; the state too, against wind-up). Integral,
+        not proportional: the friction of a rolling wheel answers a slip speed at once (a
+        damper, like the normal contact, docs/nodes.md), so a proportional s_t only
+        divides a steady share error by 1 + K c; the integrator removes it at the rate
+        K_t c. Restarts (zero) with the force filter."""
+        previous = self._traction_slip
+        if stamp is None or previous is None or not 0 < stamp - previous[0] <= \
+                MAX_FORCE_FILTER_GAP or previous[1].shape != error.shape:
+            slip = np.zeros(error.shape)
+        else:
+            slip = np.clip(previous[1] + self.traction_gain * (stamp - previous[0]) * 1e-9
+                           * error, -bound, bound)
+        self._traction_slip = None if stamp is None else (stamp, slip)
+        return slip
+
     def reset_force_filter(self) -> None:
         self._force_error = None
         self._lifted_since = np.full(4, -1, dtype=np.int64)
+        self._traction_slip = None
 
     def confirmed_lifts(self, stamp: int | None, lifted: np.ndarray
                         ) -> tuple[np.ndarray, float]:
@@ -195,20 +231,34 @@ class InverseVelocitySolverCore:
 
     def solve(self, configuration: Configuration, plane_normal: np.ndarray,
               cmd_vel: np.ndarray, pi_dot: np.ndarray,
-              normal_forces: np.ndarray | None = None, stamp: int | None = None
-              ) -> JointCommand:
+              normal_forces: np.ndarray | None = None, stamp: int | None = None,
+              contact_forces: np.ndarray | None = None) -> JointCommand:
         """The command for xi_dot; ``normal_forces`` None (or K_f = 0): no eq. 37 term (and
-        the force filter restarts). ``stamp`` (ns) times the force filter; None: no
-        filtering."""
+        the force filter restarts). ``stamp`` (ns) times the force filter and the steering
+        rate limit; None: neither. ``contact_forces`` (4, 3), the measured forces in
+        base_link, give the traction share (model.control.traction_correction) when
+        ``traction_gain`` > 0. The locomotion rule holds and follows the last solved
+        steering (the branch reference; at first the measured one)."""
         xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2], float(cmd_vel[2]),
                                 pi_dot)
-        s_n = None
+        s_n = s_t = s_l = None
         if self.contact_force_gain > 0.0 and normal_forces is not None:
-            f_0, twist = self.reference_forces(configuration)
             f_n = np.asarray(normal_forces, float)
-            error = self.filtered_force_error(stamp, f_n - f_0)
+            f_0, twist = self.reference_forces(configuration)
+            traction = self.traction_gain > 0.0 and contact_forces is not None
+            error = f_n - f_0
+            if traction:
+                # f_t, f_l along each wheel's t_i (omega drives it) and l_i (the steering
+                # leans the heading towards it), DESIGN.md sec. 3.
+                frames = leg_kinematics(self.geometry, configuration).contact_frames
+                measured = np.asarray(contact_forces, float)
+                f_t = np.einsum('ij,ij->i', measured, frames[:, :, 0])
+                f_l = np.einsum('ij,ij->i', measured, frames[:, :, 1])
+                error = np.concatenate((error, traction_correction(f_t, f_n, 1.0),
+                                        traction_correction(f_l, f_n, 1.0)))
+            error = self.filtered_force_error(stamp, error)
             s_n = np.clip(contact_force_correction(
-                error, np.zeros(4), self.contact_force_gain,
+                error[:4], np.zeros(4), self.contact_force_gain,
                 twist=twist if self.contact_force_form == 'twist' else None),
                 -self.max_normal_speed, self.max_normal_speed)
             if self.lift_load_fraction > 0.0:
@@ -220,12 +270,38 @@ class InverseVelocitySolverCore:
                     # unloaded diagonal partner down, tipping the platform onto it.
                     s_n = lifted_wheel_correction(lifted, min(
                         self.lift_speed, self.lift_acceleration * airborne))
+            if traction:
+                # The sideways share moves only a rolling wheel (a toe angle): frozen
+                # while the steering holds.
+                speed = float(np.hypot(cmd_vel[0], cmd_vel[1]))
+                rolling = speed >= self.hold_speed
+                toe = min(self.max_normal_speed, math.tan(MAX_TOE) * speed)
+                slips = self.integrated_traction_slip(
+                    stamp, np.concatenate((error[4:8], LATERAL_SHARE * error[8:] if rolling
+                                           else np.zeros(4))),
+                    np.repeat([self.max_normal_speed, toe], 4))
+                s_t, s_l = slips[:4], -slips[4:]
         else:
             self.reset_force_filter()
+        # The wheels steer for the horizontal command alone (DESIGN.md sec. 3): steered
+        # for the whole xi_dot, a posture correction at a low wheel speed (the roll rate
+        # at the start of a slope run) turned them by up to 1.7 rad at the rate limit.
         kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed,
                   'branch_reference': self._gamma_command}
+        if self.steering == 'locomotion':
+            kwargs['steering_xi_dot'] = state_velocity(configuration, plane_normal,
+                                                       cmd_vel[:2], float(cmd_vel[2]),
+                                                       np.zeros(7))
+            last, self._steer_stamp = self._steer_stamp, stamp
+            if self.steering_scrub > 0.0 and stamp is not None and last is not None and \
+                    0 < stamp - last <= MAX_FORCE_FILTER_GAP:
+                kwargs['steer_scrub'] = self.steering_scrub * (stamp - last) * 1e-9
+            if s_l is not None:
+                kwargs['lateral_slip'] = s_l
         if s_n is not None:
             kwargs['normal_slip'] = s_n
+        if s_t is not None:
+            kwargs['tangential_slip'] = s_t
         solution = solve_inverse_velocity(self.geometry, configuration, xi_dot, **kwargs)
         gamma = np.asarray(solution.gamma, float)
         alignment = steering_alignment(gamma, configuration.gamma) if (
@@ -584,7 +660,7 @@ class InverseVelocitySolver(SuiteNode):
         found = [buffer.find(stamp) for buffer in self._forces]
         if any(force is None for force in found):
             return None
-        return joints, posture, normal, np.array(found) @ normal   # f_n along the normal
+        return joints, posture, normal, np.array(found)   # (4, 3) in base_link
 
     def _process(self) -> None:
         while (ready := self._join.first_ready()) is not None:
@@ -636,7 +712,9 @@ class InverseVelocitySolver(SuiteNode):
             configuration = Configuration(roll=float(posture[0]), pitch=float(posture[1]),
                                           alpha=legs[:, 0], beta=legs[:, 1], gamma=legs[:, 2],
                                           normals=normal)
-            command = self.core.solve(configuration, normal, cmd_vel, rate, forces, stamp)
+            command = self.core.solve(configuration, normal, cmd_vel, rate,
+                                      None if forces is None else forces @ normal, stamp,
+                                      forces)
         except (ValueError, np.linalg.LinAlgError) as error:
             command = JointCommand(np.zeros(12), self._hold_gamma(legs[:, 2]), False,
                                    str(error))

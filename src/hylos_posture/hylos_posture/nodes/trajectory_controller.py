@@ -207,9 +207,16 @@ class TrajectoryControllerCore:
             return TrajectoryCommand(np.zeros(3), errors, state)
         if self.mode == 'closed_loop' and pose is not None:
             c, s = math.cos(yaw_ref), math.sin(yaw_ref)
-            along, cross = self.gains[0] * errors[0], self.gains[1] * errors[1]
+            # While the reference stands still only the along-track error is held: a
+            # cross-track or heading correction at rest is a crab or a spin on the spot
+            # that the steering must swing round for (the wheels hold below the solver's
+            # hold_speed), and on a slope the posture's roll correction alone moves G
+            # sideways by centimetres before the motion starts.
+            moving = bool(np.any(v_ref != 0.0) or w_ref != 0.0)
+            along = self.gains[0] * errors[0]
+            cross = self.gains[1] * errors[1] if moving else 0.0
             v_world = v_ref + np.array([c * along - s * cross, s * along + c * cross])
-            yaw_rate = w_ref + self.gains[2] * errors[2]
+            yaw_rate = w_ref + (self.gains[2] * errors[2] if moving else 0.0)
             heading = pose[2]
         else:
             v_world, yaw_rate, heading = v_ref, w_ref, yaw_ref
