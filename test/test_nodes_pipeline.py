@@ -117,7 +117,18 @@ def test_yaw_rate_gives_tangent_steering(rig, nominal_mode):
     np.testing.assert_allclose(u.reshape(4, 3)[:, :2], 0.0, atol=1e-6)
 
 
-def test_roll_command_steers_and_does_not_slip_once_fed_back(rig, nominal_mode):
+@pytest.fixture
+def exact_steering(rig):
+    """The solver steers for the whole xi_dot (eq. 32), posture rates included, instead of
+    its default locomotion rule (cmd_vel alone), and goes back to the default after."""
+    assert rig.set_parameters('inverse_velocity_solver',
+                              [Parameter('steering', value='exact')])[0].successful
+    yield
+    rig.set_parameters('inverse_velocity_solver', [Parameter('steering', value='locomotion')])
+
+
+def test_roll_command_steers_and_does_not_slip_once_fed_back(rig, nominal_mode,
+                                                            exact_steering):
     setpoint = nominal_posture(GEOMETRY) + np.array([0.05, 0, 0, 0, 0, 0, 0])
     assert rig.set_parameters('posture_controller', [Parameter('mode', value='commanded')])[
         0].successful
