@@ -17,9 +17,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from hylos_bringup.scenario import load_scenario
-
-from hylos_bringup import inprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
@@ -139,35 +136,19 @@ def test_slope_posture_equalises_the_vertical_loads(run, theta):
     assert adaptive['roll_error_rms_deg'] < 1.0
 
 
-@pytest.fixture(scope='module')
-def inprocess_run(tmp_path_factory):
-    """inprocess_run(scenario, **overrides) -> summary dict, through the in-process
-    transport (the ROS pipeline's data flow, test_inprocess.py): the extra runs of a claim
-    whose ROS run is checked elsewhere cost no process start-up and no DDS."""
-    root = tmp_path_factory.mktemp('inprocess')
-
-    def _run(scenario, **overrides):
-        folder = inprocess.run(load_scenario(scenario).with_overrides(**overrides),
-                               root / f'run{len(list(root.iterdir()))}', quiet=True,
-                               plots=False)
-        return json.loads((folder / 'summary.json').read_text())
-
-    return _run
-
-
 @pytest.mark.parametrize('speed', [0.03, 0.06])
 @pytest.mark.parametrize('theta', [0, 45, 90])
-def test_slope_posture_holds_in_motion(run, inprocess_run, theta, speed):
+def test_slope_posture_holds_in_motion(run, theta, speed):
     """Issue 8 item 1, judged on the whole motion phase (ground truth): the rover
     advances, does not drift sideways, no wheel loses its load even for a moment, the
     attitude holds, and the steering never swings from one side to the other. At 0.03 m/s
-    the ROS run of the load test; at 0.06 m/s in process, cut 0.5 s after the shorter
-    motion ends."""
+    the ROS run of the load test; at 0.06 m/s in process (``IN_PROCESS``), cut 0.5 s after
+    the shorter motion ends."""
     if speed == 0.03:
         s = run(f'slope_{theta}')
         _no_nan_and_complete(s)
     else:
-        s = inprocess_run(f'slope_{theta}', speed=speed, duration=7.5)
+        s = run(f'slope_{theta}', '--speed', speed, '--duration', 7.5, *IN_PROCESS)
     print(f"\nslope_{theta} at {speed} m/s: advance {s['motion_advance_ratio']:.3f}, drift "
           f"{s['motion_sideways_drift_m']:.4f} m, min load ratio "
           f"{s['motion_load_ratio_min']:.3f}, roll/pitch error "
