@@ -129,18 +129,19 @@ def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
     choose is from the twist loop: K_f x the twist stiffness x the control period well
     below 1 (docs/nodes.md measures it).
     """
+    if twist is not None:
+        # Python floats: the solver's form, every cycle, on 4-vectors.
+        f_n, f_0, d = _values(f_n, 4, 'f_n'), _values(f_0, 4, 'f_0'), _values(twist, 4, 'twist')
+        if abs(math.fsum(v * v for v in d) - 1.0) > 1e-9:
+            raise ValueError('twist must be a unit vector')
+        if np.ndim(k_f) != 0 or not float(k_f) >= 0.0 or not math.isfinite(float(k_f)):
+            raise ValueError('k_f of the twist form must be a non-negative scalar')
+        load = sum(v * (n - o) for v, n, o in zip(d, f_n, f_0, strict=True))
+        return np.array([float(k_f) * v * load for v in d])
     f_n, f_0 = _vector(f_n, 4, 'f_n'), _vector(f_0, 4, 'f_0')
     gain = np.asarray(k_f, dtype=float)
     if not np.all(np.isfinite(gain)):
         raise ValueError('k_f must be finite')
-    if twist is not None:
-        d = _values(twist, 4, 'twist')
-        if abs(math.fsum(v * v for v in d) - 1.0) > 1e-9:
-            raise ValueError('twist must be a unit vector')
-        if gain.ndim != 0 or gain < 0.0:
-            raise ValueError('k_f of the twist form must be a non-negative scalar')
-        load = sum(v * (n - o) for v, n, o in zip(d, f_n.tolist(), f_0.tolist(), strict=True))
-        return np.array([float(gain) * v * load for v in d])
     if gain.ndim == 2:
         if gain.shape != (4, 4):
             raise ValueError(f'k_f matrix must be 4x4, got {gain.shape}')

@@ -54,10 +54,11 @@ def _plane_fit(points: list) -> tuple[tuple, tuple]:
     costs several times the arithmetic. When lambda_2 is close to 0 or to lambda_3 the
     plane is ill-conditioned and the SVD (:func:`_svd_plane`) decides instead.
     """
+    cx = cy = cz = 0.0
+    for x, y, z in points:
+        cx, cy, cz = cx + x, cy + y, cz + z
     count = len(points)
-    cx = sum(p[0] for p in points) / count
-    cy = sum(p[1] for p in points) / count
-    cz = sum(p[2] for p in points) / count
+    cx, cy, cz = cx / count, cy / count, cz / count
     sxx = sxy = sxz = syy = syz = szz = 0.0
     for x, y, z in points:
         x, y, z = x - cx, y - cy, z - cz

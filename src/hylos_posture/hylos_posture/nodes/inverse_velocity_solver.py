@@ -219,10 +219,12 @@ class InverseVelocitySolverCore:
         (model.stance_twist_mode), reused while the configuration stays within
         F0_REUSE_TOLERANCE of the one they were computed for: the force balance costs
         about as much as the whole inverse-velocity solve and moves slowly."""
-        key = np.concatenate(([configuration.roll, configuration.pitch], configuration.alpha,
-                              configuration.beta, configuration.normals[0]))
+        # A list of floats: this check runs every cycle, the computation rarely.
+        key = [configuration.roll, configuration.pitch, *configuration.alpha.tolist(),
+               *configuration.beta.tolist(), *configuration.normals[0].tolist()]
         cache = self._f0_cache
-        if cache is None or np.max(np.abs(key - cache[0])) > F0_REUSE_TOLERANCE:
+        if cache is None or max(abs(a - b) for a, b in zip(key, cache[0], strict=True)
+                                ) > F0_REUSE_TOLERANCE:
             cache = (key, np.asarray(reference_normal_forces(self.geometry, configuration),
                                      dtype=float),
                      stance_twist_mode(self.geometry, configuration))

@@ -102,10 +102,12 @@ class PostureControllerCore:
     def reachable(self, target: np.ndarray, ground: np.ndarray) -> np.ndarray:
         """model.reachable_posture on the ground of world normal ``ground``, reused while
         the target is the same and the ground normal moved less than GROUND_TOLERANCE."""
+        # Lists of floats: this check runs every cycle, the search rarely.
+        key, tilt = target.tolist(), ground.tolist()
         cache = self._reachable_cache
-        if (cache is None or not np.array_equal(cache[0], target)
-                or np.max(np.abs(cache[1] - ground)) > GROUND_TOLERANCE):
-            cache = (target.copy(), ground.copy(),
+        if (cache is None or cache[0] != key or max(
+                abs(a - b) for a, b in zip(cache[1], tilt, strict=True)) > GROUND_TOLERANCE):
+            cache = (key, tilt,
                      np.asarray(reachable_posture(self.geometry, target, ground), float))
             self._reachable_cache = cache
         return cache[2]

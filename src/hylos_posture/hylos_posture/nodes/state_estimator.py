@@ -8,6 +8,7 @@ On each ``joint_states`` stamped t_k, paired with the ``imu`` and the four
 idle, ``stability_margin`` (named values, see STABILITY_NAMES) and ``odom``.
 """
 
+import math
 import sys
 from dataclasses import dataclass
 
@@ -163,9 +164,9 @@ class StateEstimatorCore:
                                       normals=estimate.normals)
         x_dot, residual = platform_velocity_from_joint_rates(self.geometry, configuration,
                                                              joint_velocity, phi_dot=phi_dot)
-        cy, sy = np.cos(self.yaw), np.sin(self.yaw)
-        world_velocity = np.array([cy * x_dot[0] - sy * x_dot[1],
-                                   sy * x_dot[0] + cy * x_dot[1], x_dot[2]])
+        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+        vx, vy, vz = x_dot[:3].tolist()
+        world_velocity = np.array([cy * vx - sy * vy, sy * vx + cy * vy, vz])
         if self._dt is not None:
             self.position = self.position + 0.5 * self._dt * (world_velocity +
                                                               self._world_velocity)
