@@ -21,7 +21,7 @@ def _values(value, size: int, name: str) -> list[float]:
         if array.shape != (size,):
             raise ValueError(f'{name} must have shape ({size},), got {array.shape}')
         values = array.tolist()
-    if not all(math.isfinite(v) for v in values):
+    if not all(map(math.isfinite, values)):
         raise ValueError(f'{name} must be finite')
     return values
 
@@ -41,10 +41,12 @@ def posture_rate(pi_d, pi, gains, rate_limits) -> np.ndarray:
                      for d, p, k, limit in zip(pi_d, pi, gains, rate_limits, strict=True)])
 
 
-def reference_normal_forces(geometry, configuration, method: str = 'minimum_norm'
-                            ) -> np.ndarray:
-    """f_0 (4,): the normal contact forces of the force balance (eq. 15) for the weight."""
-    return contact_forces(geometry, configuration, method=method).normal_forces
+def reference_normal_forces(geometry, configuration, method: str = 'minimum_norm',
+                            kinematics=None) -> np.ndarray:
+    """f_0 (4,): the normal contact forces of the force balance (eq. 15) for the weight.
+    ``kinematics``: the configuration's leg_kinematics when the caller has it already."""
+    return contact_forces(geometry, configuration, method=method,
+                          kinematics=kinematics).normal_forces
 
 
 def twist_mode(contact_points, normal) -> np.ndarray:
@@ -103,10 +105,11 @@ def twist_mode(contact_points, normal) -> np.ndarray:
     return np.array([v * scale for v in d])
 
 
-def stance_twist_mode(geometry, configuration) -> np.ndarray:
-    """:func:`twist_mode` of the configuration's contact points on its first normal."""
-    points = leg_kinematics(geometry, configuration).contact_points
-    return twist_mode(points, configuration.normals[0])
+def stance_twist_mode(geometry, configuration, kinematics=None) -> np.ndarray:
+    """:func:`twist_mode` of the configuration's contact points on its first normal
+    (``kinematics``: the configuration's leg_kinematics when the caller has it)."""
+    kin = leg_kinematics(geometry, configuration) if kinematics is None else kinematics
+    return twist_mode(kin.contact_points, configuration.normals[0])
 
 
 def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from hylos_description.rotations import rotation_matrix
 
-from .kinematics import Configuration, leg_kinematics
+from .kinematics import Configuration, LegKinematics, leg_kinematics
 from .leg import knee_positions, leg_jacobians, wheel_centres
 from .velocity import joint_jacobian, locomotion_matrix
 
@@ -102,11 +102,12 @@ class ForceDistribution:
 
 
 def contact_forces(geometry, configuration: Configuration, wrench=None,
-                   method: str = 'minimum_norm', gravity: float = GRAVITY
-                   ) -> ForceDistribution:
-    """Contact forces balancing w (default: the weight) (eq. 15)."""
+                   method: str = 'minimum_norm', gravity: float = GRAVITY,
+                   kinematics: LegKinematics | None = None) -> ForceDistribution:
+    """Contact forces balancing w (default: the weight) (eq. 15). ``kinematics``: the
+    configuration's :func:`leg_kinematics` when the caller has it already."""
     c = configuration
-    kin = leg_kinematics(geometry, c)
+    kin = leg_kinematics(geometry, c) if kinematics is None else kinematics
     lin_t = locomotion_matrix(kin, c.roll, c.pitch).T
     w = gravity_wrench(geometry, c, gravity) if wrench is None else np.asarray(wrench, float)
     if w.shape != (6,) or not np.all(np.isfinite(w)):

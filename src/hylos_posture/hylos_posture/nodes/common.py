@@ -2,6 +2,8 @@
 orientation, the bookkeeping of the contact-plane and contact-force inputs, and the
 window that keeps a future stamp from being adopted as the newest."""
 
+import math
+
 import numpy as np
 from hylos_common.diagnostics import Diagnostics
 from hylos_common.messages import stamp_ns
@@ -34,9 +36,13 @@ class StampWindow:
 def plane_quaternion(normal: np.ndarray) -> np.ndarray:
     """(x, y, z, w) of the smallest rotation taking z onto ``normal`` (the contact_plane
     orientation: its z axis is the plane normal)."""
-    q = np.array([-normal[1], normal[0], 0.0, 1.0 + normal[2]])
-    norm = np.linalg.norm(q)
-    return np.array([1.0, 0.0, 0.0, 0.0]) if norm < 1e-9 else q / norm
+    nx, ny, nz = (float(v) for v in normal)
+    w = 1.0 + nz
+    # Python floats: numpy on a 4-vector costs more than the arithmetic, every cycle.
+    norm = math.sqrt(ny * ny + nx * nx + w * w)
+    if norm < 1e-9:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.array([-ny / norm, nx / norm, 0.0, w / norm])
 
 
 def plane_normal_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:

@@ -225,9 +225,10 @@ class InverseVelocitySolverCore:
         cache = self._f0_cache
         if cache is None or max(abs(a - b) for a, b in zip(key, cache[0], strict=True)
                                 ) > F0_REUSE_TOLERANCE:
-            cache = (key, np.asarray(reference_normal_forces(self.geometry, configuration),
-                                     dtype=float),
-                     stance_twist_mode(self.geometry, configuration))
+            kinematics = leg_kinematics(self.geometry, configuration)   # shared by both
+            cache = (key, np.asarray(reference_normal_forces(
+                self.geometry, configuration, kinematics=kinematics), dtype=float),
+                     stance_twist_mode(self.geometry, configuration, kinematics))
             self._f0_cache = cache
         return cache[1], cache[2]
 

@@ -159,9 +159,10 @@ class StateEstimatorCore:
             phi_dot = euler_rates(roll, pitch, gyro)
         except ValueError:
             phi_dot = np.zeros(3)
+        # Every leg's normal is the plane's: one normal to check.
         configuration = Configuration(roll=roll, pitch=pitch, alpha=legs[:, 0],
                                       beta=legs[:, 1], gamma=legs[:, 2],
-                                      normals=estimate.normals)
+                                      normals=estimate.plane_normal)
         x_dot, residual = platform_velocity_from_joint_rates(self.geometry, configuration,
                                                              joint_velocity, phi_dot=phi_dot)
         cy, sy = math.cos(self.yaw), math.sin(self.yaw)
