@@ -1,7 +1,8 @@
 """Record every topic of a ROS graph to an MCAP bag, as ``ros2 bag record -a`` would.
 
-Raw subscriptions hand over the serialized CDR bytes, which go to the bag untouched; only
-``clock`` is deserialized, to stamp the bag in simulated time and drive the run. The log
+Raw subscriptions hand over the serialized CDR bytes, which go to the bag untouched and
+are never deserialized: ``clock``'s stamp, read from its bytes, stamps the bag in
+simulated time and drives the run. The log
 time is the simulated time of the last ``clock`` received; the publish time is the
 publisher's send time (as rosbag2 records it), which orders the messages of one publisher
 exactly, whatever the order they were delivered in. Topics
@@ -16,8 +17,6 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
-from rosgraph_msgs.msg import Clock
 
 from hylos_bringup.bag import BagWriter
 from hylos_bringup.messages import message_class
@@ -31,6 +30,8 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_TOPICS = ('robot_description', 'tf_static', 'terrain')
+
+
 def stamp_of(data: bytes) -> int:
     """The opening stamp (ns) of a CDR message whose first field is a Header or a Time: it
     follows the 4-byte encapsulation header (bytes 0-1 say the byte order), as int32 sec
@@ -109,8 +110,7 @@ class TopicRecorder:
 
     def _record(self, name: str, data: bytes, is_clock: bool, sent_ns: int) -> None:
         if is_clock:
-            clock = deserialize_message(data, Clock).clock
-            self.now_ns = max(self.now_ns, clock.sec * 1_000_000_000 + clock.nanosec)
+            self.now_ns = max(self.now_ns, stamp_of(data))
         self.bag.write(name, data, self.now_ns, publish_time_ns=sent_ns)
         self.counts[name] += 1
         if is_clock and self.on_clock is not None:
