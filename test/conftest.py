@@ -3,7 +3,7 @@
 from pathlib import Path
 
 import pytest
-from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'src' / 'hylos_bringup' / 'config' / 'nodes.yaml'
@@ -31,5 +31,4 @@ def launch(ros_domain, tmp_path):
         return proc
 
     yield _launch
-    for proc in reversed(started):
-        proc.stop()
+    stop_all(started)

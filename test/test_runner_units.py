@@ -351,3 +351,33 @@ def test_the_recorder_reads_the_opening_stamp_of_the_serialized_bytes():
         == 3_000_000_007
     assert opens_with_stamp(Odometry) and opens_with_stamp(Clock)
     assert not opens_with_stamp(String)
+
+
+# --- process stop ----------------------------------------------------------------------
+
+def test_stop_all_overlaps_the_teardowns_and_escalates_past_an_ignored_sigint(tmp_path):
+    """Three processes that take 1 s to exit on SIGINT stop in about 1 s, not 3; one that
+    ignores SIGINT gets SIGTERM after the SIGINT wait."""
+    import sys
+    import time
+
+    from hylos_bringup.ros_env import NodeProcess, stop_all
+    slow = ('import signal, sys, time\n'
+            'signal.signal(signal.SIGINT, lambda *a: (time.sleep(1.0), sys.exit(0)))\n'
+            'print("up", flush=True)\n'
+            'time.sleep(60)\n')
+    deaf = ('import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+            'print("up", flush=True)\ntime.sleep(60)\n')
+    processes = [NodeProcess(f'p{k}', [sys.executable, '-c', code], {},
+                             tmp_path / f'p{k}.log').start()
+                 for k, code in enumerate((slow, slow, slow, deaf))]
+    deadline = time.monotonic() + 30.0
+    while not all('up' in p.log_path.read_text() for p in processes):
+        assert time.monotonic() < deadline, 'the processes did not start'
+        time.sleep(0.05)
+    wall = time.monotonic()
+    codes = stop_all(processes, timeout=2.5)
+    wall = time.monotonic() - wall
+    assert codes[:3] == [0, 0, 0]
+    assert codes[3] == -15                      # SIGTERM after the 2.5 s SIGINT wait
+    assert 2.5 <= wall < 4.0, wall

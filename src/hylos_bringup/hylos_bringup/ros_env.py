@@ -124,26 +124,35 @@ class NodeProcess:
 
     def stop(self, timeout: float = 5.0) -> int | None:
         """SIGINT, then SIGTERM, then SIGKILL to the group, each after a bounded wait."""
-        if self.popen is None:
-            return None
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
-                          (signal.SIGKILL, 2.0)):
-            if self.popen.poll() is not None:
-                break
-            try:
-                os.killpg(self.popen.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        return self.popen.poll()
+        return stop_all([self], timeout)[0]
 
     def log_tail(self, lines: int = 20) -> str:
         if not self.log_path or not Path(self.log_path).exists():
             return ''
         return '\n'.join(Path(self.log_path).read_text(errors='replace').splitlines()[-lines:])
+
+
+def stop_all(processes: Sequence[NodeProcess], timeout: float = 5.0) -> list[int | None]:
+    """Stop ``processes`` together, so that their teardowns overlap: SIGINT to every
+    process group, then SIGTERM, then SIGKILL to those still running, each after a
+    bounded wait (``timeout`` s for SIGINT, 2 s each after). The exit codes."""
+    live = [p for p in processes if p.popen is not None]
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+        live = [p for p in live if p.popen.poll() is None]
+        if not live:
+            break
+        for process in live:
+            try:
+                os.killpg(process.popen.pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        for process in live:
+            try:
+                process.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    return [p.popen.poll() if p.popen is not None else None for p in processes]
 
 
 def node_process(package: str, name: str, env: Mapping[str, str], args: Sequence[str] = (),

@@ -32,7 +32,7 @@ from hylos_bringup import analysis, plots
 from hylos_bringup.bag import BagWriter, write_metadata
 from hylos_bringup.config import config_path
 from hylos_bringup.reference_path import path_message
-from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 from hylos_bringup.scenario import (
     Scenario,
     available_scenarios,
@@ -300,8 +300,7 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
                                                                 + TIP_HOLD)
         _wait_for_last_step(executor, processes, recorder, end_time)
     finally:
-        for proc in reversed(processes):
-            proc.stop()
+        stop_all(processes)
         try:
             if 'executor' in locals():
                 executor.shutdown()
@@ -355,23 +354,24 @@ def _check_alive(processes) -> None:
 
 
 def _wait_for_nodes(executor, node, processes, names, recorder) -> None:
-    deadline = time.monotonic() + START_TIMEOUT
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        _check_alive(processes)
-        if set(names) <= set(node.get_node_names()):
-            recorder.discover()
-            return
-    missing = sorted(set(names) - set(node.get_node_names()))
-    raise RunError(f'{", ".join(missing)} did not start within {START_TIMEOUT:.0f} s')
+    """Spin until every node of ``names`` is in the graph, then let the recorder match
+    their topics; RunError naming the missing ones after START_TIMEOUT wall seconds."""
+    def missing() -> list[str]:
+        return sorted(set(names) - set(node.get_node_names()))
+
+    _wait_until(executor, processes, lambda: not missing(), START_TIMEOUT,
+                lambda: f'{", ".join(missing())} did not start')
+    recorder.discover()
 
 
-def _wait_until(executor, processes, condition, timeout: float, failure: str) -> None:
-    """Spin until ``condition()``; RunError(``failure``) after ``timeout`` wall seconds."""
+def _wait_until(executor, processes, condition, timeout: float, failure) -> None:
+    """Spin until ``condition()``; RunError(``failure``, a text or a callable giving it)
+    after ``timeout`` wall seconds."""
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
-            raise RunError(f'{failure} within {timeout:.0f} s')
+            text = failure() if callable(failure) else failure
+            raise RunError(f'{text} within {timeout:.0f} s')
         executor.spin_once(timeout_sec=0.05)
         _check_alive(processes)
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import rclpy
 import yaml
-from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 from rclpy.executors import SingleThreadedExecutor
 
 CONFIG = Path(__file__).resolve().parents[2] / 'hylos_bringup' / 'config' / 'nodes.yaml'
@@ -37,8 +37,7 @@ def start_bridge(domain, tmp_path):
         return proc
 
     yield _start
-    for proc in reversed(started):
-        proc.stop()
+    stop_all(started)
 
 
 @pytest.fixture

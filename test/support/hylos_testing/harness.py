@@ -239,6 +239,7 @@ class ProbeRig:
 
     def __exit__(self, *exc) -> None:
         import rclpy
+        from hylos_bringup.ros_env import stop_all
         if self.context is not None:
             try:
                 self.executor.shutdown()
@@ -246,8 +247,7 @@ class ProbeRig:
             finally:
                 rclpy.try_shutdown(context=self.context)
                 self.context = None
-        for process in reversed(self.processes):
-            process.stop()
+        stop_all(self.processes)
         if self._lease is not None:
             self._lease.release()
             self._lease = None

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from hylos_bringup.reference_path import path_message
-from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 from hylos_bringup.run_scenario import CONTROL_NODES, ros_arguments
 from hylos_bringup.scenario import node_parameters, scenario_from_dict
 
@@ -101,8 +101,7 @@ class PipelineRig:
 
     def __exit__(self, *exc) -> None:
         import rclpy
-        for process in reversed(list(self.processes.values())):
-            process.stop()
+        stop_all(list(self.processes.values()))
         if self.context is not None:
             try:
                 self.executor.shutdown()
