@@ -129,6 +129,8 @@ def _round(graph, kind: str, index: int) -> list[str]:
                 problems.append(f'{process.name}: exit code {code}\n{text[-2000:]}')
             elif 'Traceback' in text:
                 problems.append(f'{process.name}: traceback\n{text[-2000:]}')
+            elif 'most recent call first' in text:    # the teardown bound ended it
+                print(f'\n{process.name}: teardown bounded\n{text[-2000:]}')
         spin_until(executor, lambda: False, 0.2)
         for probe, got in commands.items():
             last = got[-1] if got else None

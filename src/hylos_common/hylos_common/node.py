@@ -1,6 +1,8 @@
 """The node base class, the executor and the process ``main`` of every Hylos executable
 (the Jazzy demo_nodes_py idiom, docs/design.md "Pipeline")."""
 
+import ctypes
+import faulthandler
 import signal
 import sys
 from collections import deque
@@ -123,6 +125,11 @@ def make_executor(context=None) -> SuiteExecutor:
     return SuiteExecutor(context=context)
 
 
+# Wall seconds the teardown after the spin may take (measured: at most 0.9 s at a load of
+# 13 on 2 cores); under `ros2 launch`'s 5 s SIGTERM escalation.
+TEARDOWN_TIMEOUT = 4.0
+
+
 class _StopRequest:
     """The SIGINT / SIGTERM handler: it only notes the request, which the executor sees
     within its wake period. Raising KeyboardInterrupt from the handler instead lands at
@@ -137,6 +144,54 @@ class _StopRequest:
 
     def __bool__(self) -> bool:
         return self.signum is not None
+
+
+class _TeardownBound:
+    """Ends the process with its exit code if the teardown after the spin (the nodes'
+    goodbyes, destroying them, shutting rclpy down) is still running after ``seconds``
+    (docs/safety.md, Signals): once in about a thousand SIGINTs on a loaded machine, a
+    process stayed inside the middleware's teardown for over 15 s after its zero command.
+    Those calls hold the GIL, so no Python thread could end it: a POSIX timer calls
+    ``_exit`` from a thread of libc's, and faulthandler first writes every thread's stack
+    to stderr, to say where it stood. Where the C library has no ``timer_create`` (not
+    Linux), there is no bound."""
+
+    _SIGEV_THREAD = 2
+    _CLOCK_MONOTONIC = 1
+
+    class _SigEvent(ctypes.Structure):
+        _fields_ = [('value', ctypes.c_void_p), ('signo', ctypes.c_int),
+                    ('notify', ctypes.c_int), ('function', ctypes.c_void_p),
+                    ('attributes', ctypes.c_void_p), ('pad', ctypes.c_int * 8)]
+
+    class _TimerSpec(ctypes.Structure):
+        _fields_ = [('interval', ctypes.c_long * 2), ('value', ctypes.c_long * 2)]
+
+    def __init__(self, seconds: float, code: int):
+        self._timer = None
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            event = self._SigEvent(value=code, notify=self._SIGEV_THREAD,
+                                   function=ctypes.cast(libc._exit, ctypes.c_void_p).value)
+            timer = ctypes.c_void_p()
+            if libc.timer_create(self._CLOCK_MONOTONIC, ctypes.byref(event),
+                                 ctypes.byref(timer)) != 0:
+                return
+            whole = int(seconds)
+            spec = self._TimerSpec(value=(whole, int((seconds - whole) * 1e9)))
+            if libc.timer_settime(timer, 0, ctypes.byref(spec), None) != 0:
+                libc.timer_delete(timer)
+                return
+            self._libc, self._timer = libc, timer
+            faulthandler.dump_traceback_later(0.9 * seconds)
+        except (AttributeError, OSError):
+            self._timer = None
+
+    def cancel(self) -> None:
+        if self._timer is not None:
+            faulthandler.cancel_dump_traceback_later()
+            self._libc.timer_delete(self._timer)
+            self._timer = None
 
 
 def run_nodes(node_classes, args=None, description: str | None = None) -> int:
@@ -177,6 +232,8 @@ def run_nodes(node_classes, args=None, description: str | None = None) -> int:
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        # An exception on its way out must not end as exit code 0.
+        bound = _TeardownBound(TEARDOWN_TIMEOUT, 1 if sys.exc_info()[1] else code)
         for node in nodes:
             on_shutdown = getattr(node, 'on_shutdown', None)
             if on_shutdown is not None and rclpy.ok():
@@ -187,4 +244,5 @@ def run_nodes(node_classes, args=None, description: str | None = None) -> int:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        bound.cancel()
     return code
