@@ -184,10 +184,10 @@ def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mod
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    'issue 14: teleop does not make up the re-steering of each change of mode (about 0.35 s '
-    'into the crab from straight ahead, 0.5 s into the spot turn from the crab, at the '
-    '4 rad/s steering rate): lock-step 84-89 % of the crab and 78-83 % of the turn; real '
-    'time on a loaded machine, -19-95 % and 35-86 % (docs/teleop.md)'))
+    'issue 14: teleop does not make up the re-steering of each change of mode: the wheels '
+    'roll at v cos e while they steer (0.2 s of the crab lost from straight ahead), and the '
+    'phases of 2.5 s are too short for 95 %: lock-step 89-93 % of the crab and 87-88 % '
+    'of the turn (docs/teleop.md)'))
 @pytest.mark.closed_loop
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize('mode', MODES)

@@ -72,7 +72,8 @@ inverse_velocity_solver:
     # load.
     traction_gain: 0.001
     controller_commands: true         # also the ros2_control style */commands topics
-    steer_before_drive: true          # hold the wheels while the steering changes mode
+    steer_before_drive: true          # re-steer before driving when the mode changes
+    resteering: roll                  # meanwhile roll along the headings (v cos e) | wait
     cmd_vel_unstamped: false          # also plain Twist on cmd_vel_unstamped (teleop)
 sim_bridge:
   # Node-specific entries win over `-p name:=value` (rcl applies `-p` as `/**`), so the

@@ -157,9 +157,19 @@ inverse_velocity_solver:
     type: bool
     default_value: true
     description: >-
-      scale the horizontal command down while the measured steering is far from the
-      commanded one: a change of mode re-steers before the wheels drive
-      (hylos_posture.model.locomotion, docs/teleop.md)
+      while the measured steering is more than 0.1 rad from the commanded one, the wheels
+      do not drive the full command: a change of mode re-steers before the wheels drive,
+      as resteering says (hylos_posture.model.locomotion, docs/teleop.md)
+  resteering:
+    type: string
+    default_value: roll
+    description: >-
+      with steer_before_drive, while the wheels re-steer: roll: each wheel rolls at the
+      component of its commanded contact velocity along its current heading (v cos e of
+      the commanded rate, the sideways v sin e is left); wait: the horizontal command is
+      scaled down, to zero beyond 0.35 rad of steering error
+    validation:
+      one_of<>: [[roll, wait]]
   cmd_vel_unstamped:
     type: bool
     default_value: false

@@ -139,8 +139,8 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
     vx, vy, vz = v
     wx, wy, wz = w
     (damping2, threshold2, low, high, hold_speed, tolerance, max_evaluations,
-     hysteresis) = options[:8]
-    steer_twist = options[8]
+     hysteresis, steer) = options[:9]
+    steer_twist = options[9]
     current, reference = current
     # n in the steering basis e1 = y_p, e2 = a x y_p = (sab, 0, -cab), a = -(cab, 0, sab).
     n2 = nx * sab - nz * cab
@@ -256,7 +256,7 @@ def _solve_leg(leg: tuple, v: tuple, w: tuple, radius: float, exact: bool,
     else:
         gamma, state = current, evaluate(current)
         evaluations, reachable = 1, True
-    if steer_twist is None and math.hypot(state[1], state[2]) >= hold_speed and \
+    if steer and steer_twist is None and math.hypot(state[1], state[2]) >= hold_speed and \
             abs(state[0]) > tolerance:
         previous, previous_state = gamma, state
         gamma, reachable = branch(state[1], state[2])
@@ -372,8 +372,8 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
                            limit: bool = True, normal_slip=None, tangential_slip=None,
                            steering_xi_dot=None, lateral_slip=None, steer_scrub=None,
                            max_iterations: int = 12, tolerance: float = 1e-11,
-                           branch_reference=None, branch_hysteresis: float = BRANCH_HYSTERESIS
-                           ) -> InverseVelocitySolution:
+                           branch_reference=None, branch_hysteresis: float = BRANCH_HYSTERESIS,
+                           steer: bool = True) -> InverseVelocitySolution:
     """u = -(J~^-1 L~) xi_dot (eq. 31) and gamma from l_i . v_s = 0 (eq. 32).
 
     xi_dot (10,) = (rho_dot in the yaw-aligned world frame, phi_dot, e_dot).
@@ -402,6 +402,10 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
     steering axis (tilt: the axis off the contact normal): steering about a tilted axis
     sweeps the contact sideways by that distance per radian, a slip the legs cannot take
     up (the solver passes its scrub ratio times the control period).
+    steer False keeps every wheel at its current gamma (no steering_xi_dot): u solves
+    eq. 31 at those angles, each wheel rolls at the component of its contact velocity
+    along its heading, and the lateral row (eq. 32) is left unmet, its slip in the
+    residual (a wheel that is still re-steering, model.locomotion).
     With limit, the whole xi_dot (and s_n) is scaled so that every |u| stays within the
     rate limits of the geometry. Raises ValueError only for wrong shapes; bad numbers or
     a degenerate wheel return u = 0, the current gamma, success False and a reason.
@@ -427,6 +431,8 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
     xi = xi_dot.tolist()
     steering = []
     if steering_xi_dot is not None:
+        if not steer:
+            raise ValueError('steering_xi_dot steers the wheels: not with steer False')
         steering = np.asarray(steering_xi_dot, dtype=float)
         if steering.shape != (10,):
             raise ValueError(f'steering_xi_dot must have shape (10,), got {steering.shape}')
@@ -446,7 +452,7 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
     l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
     options = (damping * damping, singular_threshold * singular_threshold,
                geometry.steer_min, geometry.steer_max, hold_speed, tolerance, max_iterations,
-               branch_hysteresis)
+               branch_hysteresis, steer)
     references = (c.gamma if branch_reference is None else
                   np.asarray(branch_reference, dtype=float)).tolist()
     hips = geometry.hips.tolist()
@@ -492,7 +498,7 @@ def solve_inverse_velocity(geometry, configuration: Configuration, xi_dot, *,
         reasons.append('damped near a singular leg')
     if not all(leg[10] for leg in legs):
         reasons.append('steering angle outside the steering range')
-    if residual > 1e3 * tolerance and steer_twist is None:
+    if residual > 1e3 * tolerance and steer_twist is None and steer:
         reasons.append(f'lateral slip {residual:.1e} m/s left: no exact steering angle')
     rates = [0.0] * 16
     for column, rate in zip(_U_COLUMNS, u, strict=True):

@@ -64,7 +64,12 @@ from hylos_posture.model.control import (
 )
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
-from hylos_posture.model.locomotion import steering_alignment
+from hylos_posture.model.locomotion import (
+    ALIGNED_STEERING_ERROR,
+    rolling_wheel_rates,
+    steering_alignment,
+    steering_error,
+)
 from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.nodes.common import StampWindow, store_contact_force, store_contact_plane
@@ -103,7 +108,10 @@ class JointCommand:
     scale: float = 1.0
     residual: float = 0.0
     condition_number: float = 1.0
-    alignment: float = 1.0   # factor on the horizontal command while re-steering
+    # While re-steering: the factor on the horizontal command (wait), the smallest share
+    # of its commanded rate a wheel rolls at (roll; negative: it rolls the other way on
+    # its way to a reversed root).
+    alignment: float = 1.0
 
 
 class InverseVelocitySolverCore:
@@ -129,6 +137,7 @@ class InverseVelocitySolverCore:
         self.lift_acceleration = 2.0
         self.force_time_constant = 0.0
         self.align_steering = True   # re-steer before the wheels drive (model.locomotion)
+        self.resteering = 'roll'     # meanwhile the wheels roll along their headings | wait
         self.traction_gain = 0.0
         self.steering = 'locomotion'
         self.steering_scrub = 0.0
@@ -146,6 +155,7 @@ class InverseVelocitySolverCore:
         self.hold_speed = float(values['hold_speed'])
         self.exact = bool(values['exact_model'])
         self.align_steering = bool(values['steer_before_drive'])
+        self.resteering = str(values['resteering'])
         self.contact_force_gain = float(values['contact_force_gain'])
         self.contact_force_form = str(values['contact_force_form'])
         self.force_time_constant = float(values['contact_force_time_constant'])
@@ -286,11 +296,15 @@ class InverseVelocitySolverCore:
                 s_t, s_l = slips[:4], -slips[4:]
         else:
             self.reset_force_filter()
+        common = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
+        if s_n is not None:
+            common['normal_slip'] = s_n
+        if s_t is not None:
+            common['tangential_slip'] = s_t
         # The wheels steer for the horizontal command alone (DESIGN.md sec. 3): steered
         # for the whole xi_dot, a posture correction at a low wheel speed (the roll rate
         # at the start of a slope run) turned them by up to 1.7 rad at the rate limit.
-        kwargs = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed,
-                  'branch_reference': self._gamma_command}
+        kwargs = {**common, 'branch_reference': self._gamma_command}
         if self.steering == 'locomotion':
             kwargs['steering_xi_dot'] = state_velocity(configuration, plane_normal,
                                                        cmd_vel[:2], float(cmd_vel[2]),
@@ -301,22 +315,30 @@ class InverseVelocitySolverCore:
                 kwargs['steer_scrub'] = self.steering_scrub * (stamp - last) * 1e-9
             if s_l is not None:
                 kwargs['lateral_slip'] = s_l
-        if s_n is not None:
-            kwargs['normal_slip'] = s_n
-        if s_t is not None:
-            kwargs['tangential_slip'] = s_t
         solution = solve_inverse_velocity(self.geometry, configuration, xi_dot, **kwargs)
         gamma = np.asarray(solution.gamma, float)
-        alignment = steering_alignment(gamma, configuration.gamma) if (
-            self.align_steering and solution.success) else 1.0
-        if alignment < 1.0:
-            # Re-steering to a new mode: steer to the full command's angles, drive the
-            # wheels at the scaled one (model.locomotion).
+        if solution.success:
+            self._gamma_command = gamma
+        alignment = 1.0
+        if self.align_steering and solution.success and \
+                steering_error(gamma, configuration.gamma) > ALIGNED_STEERING_ERROR:
+            # Re-steering to a new mode: steer to the full command's angles while the
+            # wheels roll along their current headings or wait (model.locomotion).
+            if self.resteering == 'roll':
+                target = solution.u[2::3]
+                solution = solve_inverse_velocity(self.geometry, configuration, xi_dot,
+                                                  steer=False, **common)
+                u = np.array(solution.u, float)
+                u[2::3] = rolling_wheel_rates(u[2::3], target)
+                moving = np.abs(target) > 0.0
+                alignment = float(np.min(u[2::3][moving] / target[moving], initial=1.0))
+                return JointCommand(u, gamma, bool(solution.success), str(solution.reason),
+                                    float(solution.scale), float(solution.residual),
+                                    float(solution.condition_number), alignment)
+            alignment = steering_alignment(gamma, configuration.gamma)
             xi_dot = state_velocity(configuration, plane_normal, alignment * cmd_vel[:2],
                                     alignment * float(cmd_vel[2]), pi_dot)
             solution = solve_inverse_velocity(self.geometry, configuration, xi_dot, **kwargs)
-        if solution.success:
-            self._gamma_command = gamma
         return JointCommand(np.asarray(solution.u, float), gamma,
                             bool(solution.success), str(solution.reason),
                             float(solution.scale), float(solution.residual),
