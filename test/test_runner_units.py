@@ -381,3 +381,27 @@ def test_stop_all_overlaps_the_teardowns_and_escalates_past_an_ignored_sigint(tm
     assert codes[:3] == [0, 0, 0]
     assert codes[3] == -15                      # SIGTERM after the 2.5 s SIGINT wait
     assert 2.5 <= wall < 4.0, wall
+
+
+def test_non_finite_values_are_found_in_nested_arrays_and_lists_of_messages(tmp_path):
+    """Every float field, whatever its nesting, as read_bag decodes it: a covariance entry
+    (a fixed float array), a transform inside a list of messages, a JointState sequence."""
+    from geometry_msgs.msg import TransformStamped
+
+    from tf2_msgs.msg import TFMessage
+    path = tmp_path / 'bag_0.mcap'
+    odometry = Odometry()
+    odometry.pose.covariance[5] = math.inf
+    tf = TFMessage(transforms=[TransformStamped(), TransformStamped()])
+    tf.transforms[1].transform.translation.y = math.nan
+    state = _joint_state(0.1, [0.0] * 16, [0.0] * 15 + [math.nan])
+    with BagWriter(path) as bag:
+        for topic, type_name, msg in (('/odom', 'nav_msgs/msg/Odometry', odometry),
+                                      ('/tf', 'tf2_msgs/msg/TFMessage', tf),
+                                      ('/joint_states', 'sensor_msgs/msg/JointState', state)):
+            bag.add_channel(topic, type_name)
+            bag.write(topic, serialize_message(msg), 1)
+    found = {topic: analysis._finite_fields(msg) for topic, _, _, msg, _ in read_bag(path)}
+    assert found == {'/odom': ['pose.covariance'],
+                     '/tf': ['transforms[].transform.translation.y'],
+                     '/joint_states': ['velocity']}

@@ -7,6 +7,7 @@ wheel slip) and the measured joints, never from the suite's own estimates, excep
 odometry drift, which measures the estimator against the truth.
 """
 
+import array
 import csv
 import math
 from collections import defaultdict
@@ -16,7 +17,7 @@ import numpy as np
 from hylos_description.rotations import rpy_from_quaternion
 
 from hylos_bringup import metrics
-from hylos_bringup.bag import read_bag
+from hylos_bringup.bag import message_fields, read_bag
 from hylos_bringup.scenario import Scenario, reference_trajectory, trajectory_end_time
 
 LEGS = ('fl', 'fr', 'rl', 'rr')
@@ -39,25 +40,25 @@ def _rpy(q) -> tuple[float, float, float]:
 def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '') -> list[str]:
     """Names of the float fields of a message that hold NaN or infinity."""
     bad = []
-    for name in message.get_fields_and_field_types():
+    for name in message_fields(message):
         value = getattr(message, name)
         path = f'{prefix}{name}'
-        if hasattr(value, 'get_fields_and_field_types'):
-            bad.extend(_finite_fields(value, allowed_nan, f'{path}.'))
-        elif isinstance(value, float):
+        if isinstance(value, (str, bytes, bool, int)):
+            continue
+        if isinstance(value, float):
             if not math.isfinite(value) and path not in allowed_nan:
                 bad.append(path)
-        elif hasattr(value, '__len__') and len(value) and not isinstance(value, (str, bytes)):
-            if isinstance(value[0], float) or getattr(value, 'typecode', '') in 'fd':
-                try:
-                    array = np.asarray(value, dtype=float)
-                except (TypeError, ValueError):
-                    continue
-                if not np.all(np.isfinite(array)) and path not in allowed_nan:
-                    bad.append(path)
-            elif hasattr(value[0], 'get_fields_and_field_types'):
-                for item in value:
-                    bad.extend(_finite_fields(item, allowed_nan, f'{path}[].'))
+        elif isinstance(value, (list, tuple)) and value and not isinstance(
+                value[0], (float, int, str)):
+            for item in value:
+                bad.extend(_finite_fields(item, allowed_nan, f'{path}[].'))
+        elif isinstance(value, (list, tuple, np.ndarray, array.array)):
+            numbers = np.asarray(value)
+            if numbers.dtype.kind == 'f' and not np.isfinite(numbers).all() and (
+                    path not in allowed_nan):
+                bad.append(path)
+        else:
+            bad.extend(_finite_fields(value, allowed_nan, f'{path}.'))
     return bad
 
 

@@ -7,6 +7,8 @@ Log times are simulated time in nanoseconds, so the bag replays the run; publish
 are the publishers' send times.
 """
 
+import dataclasses
+import functools
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -129,20 +131,46 @@ def write_metadata(bag: BagWriter) -> Path:
 
 def read_bag(path: str | Path, topics: Iterable[str] | None = None
              ) -> Iterator[tuple[str, str, int, object, int]]:
-    """(topic, type name, log time ns, deserialized message, publish time ns) in log-time
-    order."""
+    """(topic, type name, log time ns, message, publish time ns) in log-time order.
+
+    The messages come from rosbags' pure-Python CDR decoder for Jazzy's types: dataclasses
+    with the ROS message's fields (float arrays as numpy arrays), a third to a half of
+    what rclpy's ``deserialize_message`` costs on these small messages, where the
+    analysis of a 38 s run decodes 80,000 of them. A type rosbags does not know, or bytes
+    it refuses, are decoded by rclpy."""
     from rclpy.serialization import deserialize_message
+    from rosbags.serde import SerdeError
+    store = _typestore()
     wanted = None if topics is None else set(topics)
-    classes = {}
+    rclpy_classes = {}
     with open(path, 'rb') as stream:
         reader = make_reader(stream)
         for schema, channel, message in reader.iter_messages(
                 topics=None if wanted is None else sorted(wanted), log_time_order=True):
-            if schema.name not in classes:
-                classes[schema.name] = message_class(schema.name)
-            yield (channel.topic, schema.name, message.log_time,
-                   deserialize_message(message.data, classes[schema.name]),
-                   message.publish_time)
+            decoded = None
+            if schema.name in store.types:
+                try:
+                    decoded = store.deserialize_cdr(message.data, schema.name)
+                except SerdeError:
+                    decoded = None   # e.g. padding after the last field: rclpy reads it
+            if decoded is None:
+                if schema.name not in rclpy_classes:
+                    rclpy_classes[schema.name] = message_class(schema.name)
+                decoded = deserialize_message(message.data, rclpy_classes[schema.name])
+            yield channel.topic, schema.name, message.log_time, decoded, message.publish_time
+
+
+def message_fields(message) -> list[str]:
+    """The field names of a message :func:`read_bag` decoded (rosbags or rclpy)."""
+    if hasattr(message, 'get_fields_and_field_types'):
+        return list(message.get_fields_and_field_types())
+    return [f.name for f in dataclasses.fields(message) if not f.name.startswith('__')]
+
+
+@functools.cache
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
