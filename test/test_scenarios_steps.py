@@ -1,6 +1,9 @@
 """Closed loop off the paper's scenarios (issue 8 items 2, 3, 6), on ground truth: drops and
-steps under one track, a start away from the origin, a settled start. The bridge and the
-four nodes run in their own processes, started by run_scenario as a user runs it.
+steps under one track, a start away from the origin, a settled start. The start away from
+the origin runs the bridge and the four nodes in their own processes, started by
+run_scenario as a user runs it (the runner sets the estimator's initial_pose); the steps
+run through the runner on the in-process transport, the same world and cores figure for
+figure (test_inprocess.py), in a fraction of the wall time.
 
 The lifted-wheel bound is the robot's own: a wheel that loses the ground may stay unloaded
 for the time its leg needs to extend by the step height at hylos.yaml's joint rate limit,
@@ -60,7 +63,7 @@ STEP_DOWN_OPEN = pytest.mark.xfail(strict=True, reason='issue 8 item 2: step_dow
 @pytest.mark.parametrize('scenario, height', [
     pytest.param('step_down', 0.12, marks=STEP_DOWN_OPEN), ('step_up', 0.03)])
 def test_a_lifted_wheel_is_pushed_back_before_the_platform_tilts(tmp_path, scenario, height):
-    s = run_summary(scenario, tmp_path)
+    s = run_summary(scenario, tmp_path, '--transport', 'inprocess')
     assert s['duration_s'] >= 10.0           # both left wheels crossed the edge
     print(f"\n{scenario}: |roll| {s['roll_abs_max_deg']:.2f} deg, |pitch| "
           f"{s['pitch_abs_max_deg']:.2f} deg, unloaded {s['lift_off_max_s']:.2f} s "
