@@ -55,9 +55,11 @@ def test_extension_time_is_the_leg_at_its_rate_limit():
 # step_down is not there yet: the wheel that drops leaves its diagonal partner unloaded
 # too (the centre of mass on the diagonal of the other three), and the platform falls
 # about that diagonal like an inverted pendulum (time constant sqrt(h / g), about 0.17 s)
-# while the leg extends; measured |roll| 4.04 deg (bound 3), unloaded 0.62 s (bound 0.58).
+# while the leg extends. The run is chaotic there: |roll| 0.53 deg on one machine and
+# 7.28 deg on another (bound 3, ROS and in-process identical on each), a wheel unloaded
+# 0.55 to 0.62 s (bound 0.58), the force-angle margin down to -0.99 deg.
 STEP_DOWN_OPEN = pytest.mark.xfail(strict=True, reason='issue 8 item 2: step_down |roll| '
-                                   '4.04 deg, unloaded 0.62 s: over the bounds')
+                                   'up to 7.3 deg, unloaded up to 0.62 s: over the bounds')
 
 
 @pytest.mark.parametrize('scenario, height', [
