@@ -9,6 +9,7 @@ The measured stop and recovery times are printed.
 
 import math
 
+import numpy as np
 import pytest
 from hylos_bringup.scenario import reference_trajectory
 from hylos_testing.pipeline import PipelineRig, straight_scenario
@@ -17,29 +18,55 @@ pytestmark = pytest.mark.closed_loop
 
 STOPPED = 0.01        # m/s: the rover stands
 MOVING = 0.03         # m/s: it drives again
+TRACKING = 0.02       # m from the reference: back on the path
 # Sim seconds from the kill until the rover stands: the solver's 0.1 s posture_rate
 # time-out; its wait for the dead controller's cmd_vel (0.5 s wall, in real time the rover
 # drives on meanwhile), then 0.5 s until that cmd_vel is stale; the bridge's step time-out
 # (lock-step, one step) or command_timeout (0.5 s, real time); then the deceleration.
 STOP_WITHIN = {'posture_controller': 0.5, 'trajectory_controller': 1.5,
                'inverse_velocity_solver': 1.0, 'state_estimator': 0.5}
-# Killed in this order; the estimator last, so that its restart is the one whose odometry
-# jump the trajectory controller re-anchors (a later controller restart would take the
-# path as published again, in the new odometry). Real time: without the trajectory
-# controller, whose stop there took longer than 2 s on the loaded CI machine (docs/safety.md).
-KILLED = {'lockstep': tuple(STOP_WITHIN),
-          'realtime': ('posture_controller', 'inverse_velocity_solver', 'state_estimator')}
+# Killed in this order, in both modes; the estimator last, so that its restart is the one
+# whose odometry jump the trajectory controller re-anchors (a later controller restart
+# would take the path as published again, in the new odometry).
+KILLED = tuple(STOP_WITHIN)
 # A killed node stays down until its stop is seen, 0.5 s of sim time more than that
 # (the lock-step solver 6 steps: each waits out the bridge's 1 s wall step time-out).
 DOWN = 0.5
 # Real time on a loaded 2-core machine: commands reach the bridge late by up to this.
 REALTIME_MARGIN = 0.5
+# Each outage leaves the rover behind its timed reference (0.2-0.9 m: the reference runs
+# on while the rover stands), which the closed loop makes up at its along-track gain
+# (1/s, about 4 s to 1 cm). The estimator's kill waits until the rover is back on the
+# path, so that the end of the run judges its re-anchoring alone, whatever the lags the
+# earlier outages left; the path leaves at least ESTIMATOR_MARGIN of sim time after it.
+PATH_LENGTH, PATH_SPEED = 3.0, 0.1
+DURATION = 33.0
+ESTIMATOR_MARGIN = 10.0
+# Answered steps are counted over this window (sim s), ending this long before the
+# newest clock heard (the answers of the last steps may still be on their way).
+ANSWER_WINDOW, ANSWER_LAG = 2.0, 0.5
+STEP = 0.01          # s, the control period
 
 
-def _end_error(rig, scenario) -> float:
-    reference = reference_trajectory(scenario)
+def _end_error(rig, reference) -> float:
     _, x, y, _ = rig.truth[-1]
     return math.hypot(x - reference.x[-1], y - reference.y[-1])
+
+
+def _off_path(rig, reference) -> float:
+    """Distance (m) of the true position from the reference at the same sim time."""
+    t, x, y, _ = rig.truth[-1]
+    return math.hypot(x - float(np.interp(t, reference.t, reference.x)),
+                      y - float(np.interp(t, reference.t, reference.y)))
+
+
+def _answered(rig, epoch: int) -> float:
+    """Share of the steps of the ANSWER_WINDOW before the newest clock less ANSWER_LAG
+    that a joint_commands answered, in ``epoch`` of the bridge."""
+    end = rig.sim - ANSWER_LAG
+    stamps = {round(t / STEP) for e, t, _ in rig.commands
+              if e == epoch and end - ANSWER_WINDOW < t <= end + 1e-9}
+    return len(stamps) / round(ANSWER_WINDOW / STEP)
 
 
 def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
@@ -50,49 +77,55 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
         bound + DOWN)
     rig.run_to(killed + down, timeout=60.0)
     stop = rig.stop_time(killed, rig.sim, STOPPED)
-    assert stop <= bound, (name, rig.speed_after(killed, rig.sim))
+    assert stop <= bound, (name, stop, rig.speed_after(killed, rig.sim))
     restarted = rig.restart(name)
     rig.spin_until(lambda: rig.moving_again(restarted, MOVING) < math.inf, 90.0,
                    f'moving after the restart of {name}')
     return stop, rig.moving_again(restarted, MOVING)
 
 
-# issue 11 open: where the kill lands in wall time changes the outcome; a clean clone's run
-# ended 0.24 m from the path's end in lock-step, and in real time at load 4 only 65 of 200
-# steps were answered after the bridge's restart.
-@pytest.mark.xfail(reason='issue 11: kill -9 outcomes depend on when the kill lands')
-@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+# issue 11 open in real time: on a loaded machine (load 8 on 2 cores) the real-time
+# pipeline falls behind wall pace, the solver stops on a stale posture_rate again and again,
+# and the rover never came back within TRACKING of its path in 120 s.
+@pytest.mark.parametrize('mode', ['lockstep', pytest.param('realtime', marks=pytest.mark.xfail(
+    reason='issue 11: the real-time pipeline on a loaded machine does not track its path'))])
 def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
-    scenario = straight_scenario(length=2.0, speed=0.1, duration=30.0)
+    scenario = straight_scenario(length=PATH_LENGTH, speed=PATH_SPEED, duration=DURATION)
+    reference = reference_trajectory(scenario)
     figures = {}
     with PipelineRig(scenario, tmp_path, mode=mode) as rig:
         t = 3.0
-        for name in KILLED[mode]:
+        for name in KILLED:
             rig.run_to(t, timeout=120.0)
+            if name == 'state_estimator':
+                rig.spin_until(lambda: _off_path(rig, reference) <= TRACKING, 120.0,
+                               'back on the path before the kill of the estimator')
+                assert rig.sim <= reference.t[-1] - ESTIMATOR_MARGIN, rig.sim
             figures[name] = _kill_and_restart(rig, name, mode)
             t = rig.sim + 1.0
         rig.run_to(scenario.duration, timeout=240.0)
-        error = _end_error(rig, scenario)
+        error = _end_error(rig, reference)
         # The estimator's restart: a jump of the odometry, re-anchored, no run-away.
         jumps = [s for s in rig.diagnostics.get('trajectory_controller', [])
                  if any(kv.key == 'odometry_jump.total' for kv in s.values)]
         assert jumps, rig.log_tails()
         assert error <= 0.05, error
+        before = _answered(rig, 0)
         # The bridge's restart: its clock starts again at 0; every node resets its
         # time-dependent state and the pipeline answers within 1 s of sim time.
         rig.kill('sim_bridge')
         rig.spin_for(1.0)
         rig.restart('sim_bridge')
-        rig.spin_until(lambda: rig.epoch == 1 and rig.sim >= 2.0, 120.0,
-                       '2 s of sim time after the bridge restart')
+        rig.spin_until(lambda: rig.epoch == 1 and rig.sim >= ANSWER_WINDOW + ANSWER_LAG,
+                       120.0, 'sim time after the bridge restart')
         answered = sorted(t for epoch, t, _ in rig.commands if epoch == 1)
         assert answered and answered[0] <= 1.0, answered[:5]
         # Every step in lock-step; in real time on a loaded machine some answers come too
-        # late for their step, as before the restart.
-        steps = round(rig.sim / 0.01)
-        assert len(set(answered)) >= (0.9 if mode == 'lockstep' else 0.5) * steps, (
-            len(set(answered)), steps)
+        # late for their step: as many as before the restart.
+        after = _answered(rig, 1)
+        assert after >= (0.9 if mode == 'lockstep' else 0.8 * before), (after, before)
     lines = [f'{name}: stopped in {stop:.2f} s, moving {back:.2f} s after the restart'
              for name, (stop, back) in figures.items()]
     print(f'\n{mode}: ' + '; '.join(lines) + f'; end error {error * 100:.1f} cm; after the '
-          f'bridge restart answered from {answered[0]:.2f} s of sim time')
+          f'bridge restart answered from {answered[0]:.2f} s of sim time, {after:.0%} of '
+          f'the steps ({before:.0%} before)')

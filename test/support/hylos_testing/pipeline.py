@@ -7,8 +7,14 @@ process (ground truth, clock, commands, diagnostics).
 command), :meth:`PipelineRig.restart` starts it again with the same arguments. Every wait
 is bounded (wall clock) and every process is stopped by pid on exit. The path is
 republished once a second, as publish_path does.
+
+This process may read the topics well behind the bridge on a loaded machine (it was 0.4 s
+behind in real time at load 5), so the sim time of a kill or a restart is not the newest
+clock heard then but the one the bridge had published at that instant: the newest /clock
+whose DDS source timestamp (system clock, as ``time.time_ns``) is not later.
 """
 
+import bisect
 import math
 import os
 import signal
@@ -51,6 +57,7 @@ class PipelineRig:
                                               **(bridge or {})})
         self.processes = {}
         self.sim = 0.0            # newest clock (s) of the current bridge
+        self.published = []       # (source timestamp ns, clock s) of /clock, this epoch
         self.epoch = 0            # bridge starts seen by the clock going back
         self.truth = []           # (t, x, y, speed) of ground_truth/odom, this epoch
         self.commands = []        # (epoch, t, max |wheel rate|) of joint_commands
@@ -123,17 +130,29 @@ class PipelineRig:
                                             self.log_dir / f'{name}{count}.log').start()
 
     def kill(self, name: str) -> float:
-        """SIGKILL to the process group of ``name``; the sim time it happened at."""
+        """SIGKILL to the process group of ``name``; the sim time it happened at (the
+        newest clock heard, for the bridge itself)."""
         process = self.processes[name]
+        wall = time.time_ns()
         os.killpg(process.popen.pid, signal.SIGKILL)
         process.popen.wait(10.0)
-        return self.sim
+        return self.sim if name == 'sim_bridge' else self.sim_at(wall)
 
     def restart(self, name: str) -> float:
         """Start ``name`` again (same arguments); the sim time it happened at. A new
         trajectory controller gets the path from the 1 Hz repeats (as from publish_path)."""
+        wall = time.time_ns()
         self.start(name)
-        return self.sim
+        return self.sim if name == 'sim_bridge' else self.sim_at(wall)
+
+    def sim_at(self, wall_ns: int, timeout: float = 30.0) -> float:
+        """The bridge's sim time at the system-clock instant ``wall_ns``: the newest /clock
+        it had published by then, once a later one has been heard (the lock-step bridge
+        publishes one at least every step time-out)."""
+        self.spin_until(lambda: self.published and self.published[-1][0] > wall_ns,
+                        timeout, 'a /clock published after the kill or restart')
+        k = bisect.bisect_right(self.published, (wall_ns, math.inf))
+        return self.published[k - 1][1] if k else self.published[0][1]
 
     def deliver_path(self) -> None:
         def subscribed():
@@ -150,14 +169,16 @@ class PipelineRig:
 
     # -- observation -----------------------------------------------------------------
 
-    def _on_clock(self, msg) -> None:
+    def _on_clock(self, msg, info) -> None:
         t = msg.clock.sec + msg.clock.nanosec / NANO
         if t < self.sim - 0.5:    # a restarted bridge: its clock starts again
             self.epoch += 1
             self.truth = []
             self.yaw = []
+            self.published = []
             self.sim = t
         self.sim = max(self.sim, t)
+        self.published.append((info['source_timestamp'], t))
 
     def _on_truth(self, msg) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
