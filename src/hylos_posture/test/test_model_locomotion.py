@@ -8,7 +8,7 @@ odometry's least squares, sec. 4.4)."""
 import numpy as np
 import pytest
 from hylos_description.geometry import load_default_geometry
-from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.locomotion import (
     ALIGNED_STEERING_ERROR,
     MISALIGNED_STEERING_ERROR,
@@ -149,3 +149,26 @@ def test_a_change_of_mode_waits_for_the_steering_when_asked_to():
     core.align_steering = False
     core_off = core.solve(straight, normal, crab, np.zeros(7))
     assert core_off.alignment == 1.0 and np.max(np.abs(core_off.u)) > 0.5
+
+
+def test_a_spot_turn_shares_the_traction_along_each_wheels_travel():
+    """Steered for a spot turn, two wheels roll backwards on their reversed roots. Each
+    wheel pushing the body equally along its direction of travel (loads at f_0) is its
+    share: the traction correction takes nothing off any wheel. Shared in the wheels' own
+    t_i, the reversed pushes cancelled the forward ones in sum(f_t) and all four turned
+    slower."""
+    crab, normal = flat_ground(np.full(4, np.pi / 2))
+    spin = np.array([0.0, 0.0, TURN_RATE])
+    plain = InverseVelocitySolverCore(GEOMETRY)
+    steered = crab.with_gamma(plain.solve(crab, normal, spin, np.zeros(7)).gamma)
+    target = plain.solve(steered, normal, spin, np.zeros(7)).u[2::3]
+    assert np.count_nonzero(target < 0.0) == 2
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain, core.traction_gain = 1e-3, 1e-3
+    f_0, _ = core.reference_forces(steered)
+    frames = leg_kinematics(GEOMETRY, steered).contact_frames
+    travel = np.sign(target)[:, None] * frames[:, :, 0]
+    forces = f_0[:, None] * frames[:, :, 2] + 2.0 * travel    # 2 N each along its travel
+    for k in range(3):
+        command = core.solve(steered, normal, spin, np.zeros(7), f_0, k * 10_000_000, forces)
+    np.testing.assert_allclose(command.u[2::3], target, atol=1e-9)

@@ -146,7 +146,8 @@ class InverseVelocitySolverCore:
         self._force_error = None    # (stamp ns, low-passed f_n - f_0)
         self._lifted_since = np.full(4, -1, dtype=np.int64)   # stamp ns, -1: on the ground
         self._gamma_command = None  # the last solved steering: the branch reference
-        self._traction_slip = None  # (stamp ns, s_t)
+        self._traction_slip = None  # (stamp ns, s_t along each wheel's travel)
+        self._travel = np.ones(4)   # sign of each wheel's last commanded rate: +-t_i
 
     def configure(self, values: dict) -> None:
         """The solve's settings from the node's parameter values (its spec's names): one
@@ -265,7 +266,13 @@ class InverseVelocitySolverCore:
                 # leans the heading towards it), DESIGN.md sec. 3.
                 frames = leg_kinematics(self.geometry, configuration).contact_frames
                 measured = np.asarray(contact_forces, float)
-                f_t = np.einsum('ij,ij->i', measured, frames[:, :, 0])
+                # The traction along each wheel's direction of travel: a wheel on a
+                # reversed root (spot turn, crab at -pi/2) pushes along -t_i, and shared
+                # in its own t_i the reversed wheels' pushes cancel the others' in
+                # sum(f_t), so that every wheel of a spot turn counted as pushing more than
+                # its share and all rolled slower (5 % of the yaw rate, winding up).
+                travel = self._travel
+                f_t = travel * np.einsum('ij,ij->i', measured, frames[:, :, 0])
                 f_l = np.einsum('ij,ij->i', measured, frames[:, :, 1])
                 error = np.concatenate((error, traction_correction(f_t, f_n, 1.0),
                                         traction_correction(f_l, f_n, 1.0)))
@@ -293,7 +300,7 @@ class InverseVelocitySolverCore:
                     stamp, np.concatenate((error[4:8], LATERAL_SHARE * error[8:] if rolling
                                            else np.zeros(4))),
                     np.repeat([self.max_normal_speed, toe], 4))
-                s_t, s_l = slips[:4], -slips[4:]
+                s_t, s_l = self._travel * slips[:4], -slips[4:]
         else:
             self.reset_force_filter()
         common = {'damping': self.damping, 'exact': self.exact, 'hold_speed': self.hold_speed}
@@ -319,6 +326,11 @@ class InverseVelocitySolverCore:
         gamma = np.asarray(solution.gamma, float)
         if solution.success:
             self._gamma_command = gamma
+            # Held at a standstill, where the legs' motion alone turns the wheels.
+            rolling = np.abs(solution.u[2::3]) * self.geometry.wheel_radius >= \
+                self.hold_speed
+            if np.any(cmd_vel != 0.0):
+                self._travel = np.where(rolling, np.sign(solution.u[2::3]), self._travel)
         alignment = 1.0
         if self.align_steering and solution.success and \
                 steering_error(gamma, configuration.gamma) > ALIGNED_STEERING_ERROR:
