@@ -71,6 +71,7 @@ class PipelineRig:
     def __enter__(self) -> 'PipelineRig':
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
+        from hylos_common.node import SuiteNode
         from nav_msgs.msg import Odometry, Path
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -82,7 +83,10 @@ class PipelineRig:
             self.env = ros_environment(self._lease.domain_id, self.log_dir / 'ros_log')
             self.context = Context()
             rclpy.init(context=self.context, domain_id=self._lease.domain_id)
-            self.node = rclpy.create_node('fault_rig', context=self.context)
+            # The suite's lean node: the rig hears clock, ground truth and commands at the
+            # control rate, and rclpy's default QoS event handlers cost more per wake-up
+            # than those callbacks (hylos_common.node).
+            self.node = SuiteNode('fault_rig', context=self.context)
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)
             qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
