@@ -84,11 +84,13 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
     return stop, rig.moving_again(restarted, MOVING)
 
 
-# issue 11 open in real time: on a loaded machine (load 8 on 2 cores) the real-time
-# pipeline falls behind wall pace, the solver stops on a stale posture_rate again and again,
-# and the rover never came back within TRACKING of its path in 120 s.
+# issue 11 open in real time: on a loaded machine (load 5-12 on 2 cores) the real-time
+# pipeline falls behind wall pace, the solver stops on a stale posture_rate again and again
+# and the standing rover stutters (true speed up to 0.3 m/s, sideways too): after the
+# trajectory controller's kill its speed went above 1 cm/s again within the 2.5 s watched.
 @pytest.mark.parametrize('mode', ['lockstep', pytest.param('realtime', marks=pytest.mark.xfail(
-    reason='issue 11: the real-time pipeline on a loaded machine does not track its path'))])
+    reason='issue 11: in real time on a loaded machine the standing rover stutters (true '
+           'speed up to 0.3 m/s): the stop after a kill is not held'))])
 def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     scenario = straight_scenario(length=PATH_LENGTH, speed=PATH_SPEED, duration=DURATION)
     reference = reference_trajectory(scenario)
