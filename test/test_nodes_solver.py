@@ -61,8 +61,11 @@ def ready(rig):
         stamp = rig.next_stamp()
         rig.probe.cmd_vel(stamp - 1, 0.1)
         rig.spin_for(0.05)
-        feed(rig, rig.next_stamp())
-        if np.any(command_at(rig, rig._stamp)[0] != 0.0):
+        stamp = rig.next_stamp()
+        feed(rig, stamp)
+        # Not answered (a loaded machine can make the inputs stale): feed afresh.
+        if spin_until(rig.executor, lambda s=stamp: s in rig.probe.commands, 5.0) and (
+                np.any(command_arrays(rig.probe.commands[stamp])[0] != 0.0)):
             return rig
     raise AssertionError('the solver never used our cmd_vel\n' + rig.log_tails())
 

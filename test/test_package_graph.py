@@ -20,6 +20,7 @@ THIRD_PARTY = {
     'mcap': 'python3-mcap', 'mcap_ros2': 'python3-mcap-ros2', 'pybullet': 'python3-pybullet',
     'pybullet_utils': 'python3-pybullet', 'PIL': 'python3-pil', 'pyarrow': 'python3-pyarrow',
     'ray': 'python3-ray', 'imageio': 'python3-imageio', 'foxglove': 'python3-foxglove-sdk',
+    'rosbags': 'python3-rosbags',
 }
 # The documented graph: who may depend on whom (bottom first).
 ALLOWED = {

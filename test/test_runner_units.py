@@ -188,8 +188,12 @@ def test_definitions_are_complete_ros2msg():
     assert '=' * 80 + '\nMSG: ' in text
 
 
-def _write_bag(path, steps=50, nan_imu_at=None, command_nan_in_used=False):
+def _write_bag(path, steps=50, nan_imu_at=None, command_nan_in_used=False, extra=()):
+    """A bag of ``steps`` synthetic steps; ``extra`` (topic, type, message) at time 0."""
     with BagWriter(path) as bag:
+        for topic, kind, msg in extra:
+            bag.add_channel(topic, kind)
+            bag.write(topic, serialize_message(msg), 0)
         for topic, kind in (('/ground_truth/odom', 'nav_msgs/msg/Odometry'),
                             ('/joint_states', 'sensor_msgs/msg/JointState'),
                             ('/joint_commands', 'sensor_msgs/msg/JointState'),
@@ -405,3 +409,17 @@ def test_non_finite_values_are_found_in_nested_arrays_and_lists_of_messages(tmp_
     assert found == {'/odom': ['pose.covariance'],
                      '/tf': ['transforms[].transform.translation.y'],
                      '/joint_states': ['velocity']}
+
+
+
+def test_a_nan_parameter_value_is_not_a_non_finite_message(tmp_path):
+    """The bridge declares the doubles it does not use as NaN (terrain.cell_size on a
+    slope): parameter_events is not data, a NaN elsewhere in a list of messages is."""
+    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
+    event = ParameterEvent(new_parameters=[Parameter(
+        name='terrain.cell_size', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                       double_value=math.nan))])
+    path = tmp_path / 'bag_0.mcap'
+    _write_bag(path, steps=10, extra=[('/parameter_events', 'rcl_interfaces/msg/ParameterEvent',
+                                       event)])
+    assert analysis.read_run(path)[1]['non_finite_messages'] == {}

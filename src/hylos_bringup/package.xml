@@ -22,6 +22,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-pyarrow</exec_depend>
   <exec_depend>python3-ray</exec_depend>
   <exec_depend>python3-pybullet</exec_depend>

@@ -100,7 +100,8 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
              ) -> tuple[dict, dict]:
     """(columns, checks) of a run: time series aligned on the ground-truth stamps up to
     ``end_time`` (s, stamp time; all when None), and the per-topic message counts and
-    non-finite values found in every message of the bag."""
+    non-finite values found in every message of the bag (parameter events aside), every
+    float field at any depth (lists of messages too: transforms, diagnostics)."""
     prefix = namespace.rstrip('/') + '/' if namespace else '/'
     series = new_series()
     counts, nan_topics = defaultdict(int), defaultdict(int)
@@ -111,7 +112,9 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
         if name == 'joint_commands':
             if not _command_nan_ok(msg) or _finite_fields(msg, {'position', 'velocity'}):
                 nan_topics[topic] += 1
-        elif _finite_fields(msg):
+        elif name.rsplit('/', 1)[-1] != 'parameter_events' and _finite_fields(msg):
+            # NaN is how the bridge declares a double it does not use (terrain.cell_size
+            # on a slope): parameter values are not data.
             nan_topics[topic] += 1
         if name == 'ground_truth/odom':
             p, v = msg.pose.pose.position, msg.twist.twist.linear
