@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
+from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 from hylos_common.node import SuiteNode
 from hylos_description.geometry import load_default_geometry
 from hylos_testing.harness import RobotProbe, command_arrays, spin_until
@@ -138,8 +138,7 @@ def _round(graph, kind: str, index: int) -> list[str]:
                 problems.append(f'{probe.node.get_namespace()}: last command {last!r} is '
                                 'not the zero command')
     finally:
-        for process in processes:
-            process.stop()
+        stop_all(processes)
     return problems
 
 
