@@ -170,7 +170,7 @@ class _TeardownBound:
     def __init__(self, seconds: float, code: int):
         self._timer = None
         try:
-            libc = ctypes.CDLL(None, use_errno=True)
+            libc = ctypes.CDLL(None)
             event = self._SigEvent(value=code, notify=self._SIGEV_THREAD,
                                    function=ctypes.cast(libc._exit, ctypes.c_void_p).value)
             timer = ctypes.c_void_p()
