@@ -1,8 +1,10 @@
 """The in-process transport runs the ROS pipeline's exact data flow: on the same scenario
 and seed, every figure of summary.json is identical to the ROS run's (the nodes are thin:
-a difference would be logic living in a node adapter)."""
+a difference would be logic living in a node adapter). One case starts away from the
+origin, so the estimator's ``initial_pose`` takes the runner's path in both."""
 
 import json
+from dataclasses import replace
 
 import pytest
 from hylos_bringup.run_scenario import run
@@ -17,10 +19,12 @@ TRANSPORT_FIELDS = {'real_time_factor', 'message_counts', 'non_finite_messages',
 
 @pytest.mark.closed_loop
 @pytest.mark.timeout(900)
-@pytest.mark.parametrize('name, duration', [('asymmetric', 4.0), ('slope_45', 5.5),
-                                            ('rough', 3.0)])
-def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration):
+@pytest.mark.parametrize('name, duration, start', [
+    ('asymmetric', 4.0, None), ('slope_45', 5.5, None), ('rough', 3.0, (0.3, -0.2, 0.4))])
+def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration, start):
     scenario = load_scenario(name).with_overrides(duration=duration)
+    if start is not None:
+        scenario = replace(scenario, start=start)
     ros = json.loads((run(scenario, tmp_path / 'ros', quiet=True)
                       / 'summary.json').read_text())
     folder = inprocess.run(scenario, tmp_path / 'inprocess', quiet=True)

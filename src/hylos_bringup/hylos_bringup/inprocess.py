@@ -118,6 +118,7 @@ class Pipeline:
         self.estimator.rate_time_constant = float(p['posture_rate_time_constant'])
         self.estimator.contact_threshold = float(p['contact_force_threshold'])
         self.estimator.max_step = float(p['max_step'])
+        self.estimator.reset([float(v) for v in p['initial_pose']])
         self.use_forces = bool(p['use_contact_forces'])
         p = values['posture_controller']
         self.posture = PostureControllerCore(geometry)
