@@ -1,14 +1,18 @@
-"""Closed loop, on ground truth (issue 5 item 5): the bridge and the four nodes in their
-own processes, started by run_scenario exactly as a user runs it. Each scenario runs once
-per module (cached) and several claims are checked on its summary.
+"""Closed loop, on ground truth (issue 5 item 5). Each scenario runs once per module
+(cached) and several claims are checked on its summary.
+
+The bridge and the four nodes in their own processes, started by run_scenario exactly as
+a user runs it: the paper's asymmetric crossing, the same terrain at three times the
+paper's speed, and one slope (``ROS_SLOPE``). The same run at three times the speed is
+repeated on the in-process transport, and the two summaries must agree figure for figure
+(what makes a second run of the same seed the same run; test_inprocess.py compares two
+more scenarios). That equivalence is what lets every other run here take the in-process
+transport (``IN_PROCESS``): the other slopes, the baselines a claim is compared against
+(pure rolling, the baseline postures, open-loop trajectory control), the curved path.
 
 Durations are the shortest that still prove each claim: the full crossing of the
 asymmetric terrain for the attitude errors; the rolling run only until the front-left
 wheel is on the raised ground; the slopes a few seconds after the posture converged.
-
-The runs a claim is compared against (pure rolling, the baseline postures, open-loop
-trajectory control) run on the in-process transport (``IN_PROCESS``): the same world and
-cores, figure for figure (test_inprocess.py), in a fraction of the time.
 """
 
 import json
@@ -20,24 +24,19 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
-GROUND_TRUTH_FIGURES = ('roll_error_max_deg', 'roll_error_rms_deg', 'pitch_error_max_deg',
-                        'pitch_error_rms_deg', 'roll_abs_max_deg', 'tipped_over',
-                        'mean_loads_n', 'lift_off_longest_s', 'wheel_slip_max_mps',
-                        'cross_track_max_m', 'cross_track_rms_m', 'final_position_error_m',
-                        'stability_margin_min_deg', 'odometry_drift_m', 'samples')
 
 pytestmark = pytest.mark.closed_loop
 
 
 @pytest.fixture(scope='module')
 def run(tmp_path_factory):
-    """run(scenario, *options, tag='') -> summary dict; each distinct call runs once, in
-    a results root of its own (``tag`` asks for a second run of the same call)."""
+    """run(scenario, *options) -> summary dict; each distinct call runs once, in a results
+    root of its own."""
     cache = {}
     root = tmp_path_factory.mktemp('results')
 
-    def _run(scenario, *options, tag=''):
-        key = (scenario, *map(str, options), tag)
+    def _run(scenario, *options):
+        key = (scenario, *map(str, options))
         if key not in cache:
             out = root / f'run{len(cache)}'
             result = subprocess.run(
@@ -92,41 +91,46 @@ def test_asymmetric_at_three_times_the_papers_speed(run):
     assert not s['tipped_over']
 
 
-def test_same_seed_gives_the_same_ground_truth(run):
-    first = run('asymmetric', '--speed', 0.25, '--duration', 14)
-    second = run('asymmetric', '--speed', 0.25, '--duration', 14, tag='repeat')
-    for key in GROUND_TRUTH_FIGURES:
-        assert first.get(key) == second.get(key), key
+# What depends on the wall clock or the transport, not on the run: the real-time factor,
+# the message counts (how often t_0 was repeated while the suite was discovered, the
+# wall-clock timers), the finite check of the bag (the in-process run records none).
+TRANSPORT_KEYS = ('real_time_factor', 'message_counts', 'non_finite_messages',
+                  'non_finite_topics', '_folder')
 
 
-
-# What depends on the wall clock, not on the run: the real-time factor, and the message
-# counts (how often t_0 was repeated while the suite was discovered, the wall-clock timers).
-WALL_CLOCK_KEYS = ('real_time_factor', 'message_counts', '_folder')
-
-
-def test_same_seed_gives_the_same_summary(run):
+def test_same_seed_gives_the_same_summary_through_ros_and_in_process(run):
     """Every figure of summary.json, not only the ground truth (issue 11 item 9: the slip
-    was placed by arrival time)."""
-    first = run('asymmetric', '--speed', 0.25, '--duration', 14)
-    second = run('asymmetric', '--speed', 0.25, '--duration', 14, tag='repeat')
-    keys = (set(first) | set(second)) - set(WALL_CLOCK_KEYS)
-    assert len(keys) >= 30 and 'wheel_slip_rms_mps' in keys
-    differing = {key: (first.get(key), second.get(key)) for key in sorted(keys)
-                 if first.get(key) != second.get(key)}
+    was placed by arrival time): the ROS run of a seed is the in-process run of that seed,
+    which depends on nothing but the seed."""
+    ros = run('asymmetric', '--speed', 0.25, '--duration', 14)
+    local = run('asymmetric', '--speed', 0.25, '--duration', 14, *IN_PROCESS)
+    keys = (set(ros) | set(local)) - set(TRANSPORT_KEYS)
+    assert len(keys) >= 30 and {'wheel_slip_rms_mps', 'odometry_drift_m'} <= keys
+    differing = {key: (ros.get(key), local.get(key)) for key in sorted(keys)
+                 if ros.get(key) != local.get(key)}
     assert not differing
 
 # The posture the slope posture must beat. Across the slope (theta_s = 90 deg) psi' = 0
 # (eq. 34), so pi_s *is* pi_n (eq. 35) and the nominal run differs only by noise: there the
 # comparison is with the legs locked (pure rolling, the platform parallel to the slope).
 BASELINE = {0: 'nominal', 45: 'nominal', 90: 'off'}
+# The slope that runs through ROS; the other two run in process.
+ROS_SLOPE = 0
+
+
+def slope_run(run, theta):
+    """The slope posture's run on slope_<theta>, and its checks of a ROS run."""
+    if theta != ROS_SLOPE:
+        return run(f'slope_{theta}', *IN_PROCESS)
+    summary = run(f'slope_{theta}')
+    _no_nan_and_complete(summary)
+    return summary
 
 
 @pytest.mark.parametrize('theta', [0, 45, 90])
 def test_slope_posture_equalises_the_vertical_loads(run, theta):
-    adaptive = run(f'slope_{theta}')
+    adaptive = slope_run(run, theta)
     baseline = run(f'slope_{theta}', '--posture-control', BASELINE[theta], *IN_PROCESS)
-    _no_nan_and_complete(adaptive)
     assert baseline['samples'] == adaptive['samples'] and baseline['non_finite_messages'] == 0
     assert adaptive['load_max_deviation'] <= 0.10, adaptive['mean_loads_n']
     assert adaptive['load_spread'] < baseline['load_spread'], (
@@ -142,11 +146,10 @@ def test_slope_posture_holds_in_motion(run, theta, speed):
     """Issue 8 item 1, judged on the whole motion phase (ground truth): the rover
     advances, does not drift sideways, no wheel loses its load even for a moment, the
     attitude holds, and the steering never swings from one side to the other. At 0.03 m/s
-    the ROS run of the load test; at 0.06 m/s in process (``IN_PROCESS``), cut 0.5 s after
-    the shorter motion ends."""
+    the run of the load test; at 0.06 m/s in process (``IN_PROCESS``), cut 0.5 s after the
+    shorter motion ends."""
     if speed == 0.03:
-        s = run(f'slope_{theta}')
-        _no_nan_and_complete(s)
+        s = slope_run(run, theta)
     else:
         s = run(f'slope_{theta}', '--speed', speed, '--duration', 7.5, *IN_PROCESS)
     print(f"\nslope_{theta} at {speed} m/s: advance {s['motion_advance_ratio']:.3f}, drift "
@@ -164,10 +167,10 @@ def test_slope_posture_holds_in_motion(run, theta, speed):
 
 
 def test_curved_path_closed_loop_follows_and_open_loop_drifts(run):
-    closed = run('curved_path', '--trajectory', 'closed_loop')
+    closed = run('curved_path', '--trajectory', 'closed_loop', *IN_PROCESS)
     opened = run('curved_path', '--trajectory', 'open_loop', *IN_PROCESS)
-    _no_nan_and_complete(closed)
-    assert opened['samples'] == closed['samples'] and opened['non_finite_messages'] == 0
+    assert opened['samples'] == closed['samples'] > 0
+    assert closed['non_finite_messages'] == opened['non_finite_messages'] == 0
     print(f"\ncurved_path cross-track RMS closed {closed['cross_track_rms_m']:.4f} m, "
           f"open {opened['cross_track_rms_m']:.4f} m; final error closed "
           f"{closed['final_position_error_m']:.4f} m, "

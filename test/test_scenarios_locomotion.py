@@ -1,8 +1,9 @@
 """Locomotion modes on rough ground (issue 14 item 3): the ``crab`` and ``spot_turn``
-scenarios, run by run_scenario as a user runs them (bridge and four nodes in their own
-processes, closed loop), judged on ground truth by the summary's locomotion figures
-(hylos_bringup.metrics.locomotion_figures); ``mixed_modes`` (all of them in one path)
-in process; and those figures on a synthetic run."""
+scenarios, run by run_scenario on its in-process transport (the ROS pipeline's data flow
+figure for figure, test_inprocess.py; test_teleop.py crabs and turns on the spot through
+the nodes in their own processes), judged on ground truth by the summary's locomotion
+figures (hylos_bringup.metrics.locomotion_figures); ``mixed_modes`` (all of them in one
+path) likewise; and those figures on a synthetic run."""
 
 import json
 import math
@@ -21,7 +22,8 @@ ATTITUDE_ERROR_DEG = 1.0
 
 
 def run_scenario(name: str, output: Path) -> dict:
-    result = subprocess.run([str(RUNNER), name, '--quiet', '--output', str(output)],
+    result = subprocess.run([str(RUNNER), name, '--quiet', '--output', str(output),
+                             '--transport', 'inprocess'],
                             capture_output=True, text=True, timeout=200,
                             stdin=subprocess.DEVNULL)
     assert result.returncode == 0, result.stderr + result.stdout
@@ -91,8 +93,7 @@ def test_locomotion_figures_of_a_synthetic_crab_and_spot_turn():
 @pytest.mark.closed_loop
 @pytest.mark.timeout(300)
 def test_mixed_modes_blend_straight_arc_crab_and_spot_turn_in_one_path(tmp_path):
-    """All the modes in one path, through the in-process transport (the same data flow
-    as the ROS run, test_inprocess.py), which runs it in a fraction of the wall time."""
+    """All the modes in one path (in process, without the plots)."""
     from hylos_bringup.scenario import load_scenario
 
     from hylos_bringup import inprocess

@@ -80,17 +80,26 @@ def test_a_lifted_wheel_is_pushed_back_before_the_platform_tilts(tmp_path, scena
     assert s['margin_recovery_max_s'] <= MARGIN * 0.5, s['margin_recovery_max_s']
 
 
+START_AWAY = {'x': 1.0, 'y': -0.5, 'yaw': 0.7}
+
+
+def start_away_document(trajectory: dict) -> dict:
+    """`asymmetric` from (1.0, -0.5, 0.7 rad), closed loop along ``trajectory``."""
+    return {'duration': 10.5, 'seed': 1, 'terrain': {'type': 'asymmetric'},
+            'start': START_AWAY, 'trajectory': {**trajectory, 'controller': 'closed_loop'},
+            'posture': {'mode': 'nominal'}}
+
+
 @pytest.fixture(scope='module')
 def start_away(tmp_path_factory):
-    """One run of `asymmetric` from (1.0, -0.5, 0.7 rad) along a straight 0.8 m path drawn
-    from there: (summary, time series)."""
+    """One run from (1.0, -0.5, 0.7 rad) along a path drawn from there that turns onto
+    the terrain's x axis: 0.15 m ahead, an arc of -0.7 rad, 0.4 m along +x, at 0.1 m/s
+    (summary, time series). The left wheels stay off the raised ground's side edge, which
+    a path straight on along 0.7 rad climbs (the test after the next)."""
     root = tmp_path_factory.mktemp('start_away')
-    document = {
-        'duration': 10.5, 'seed': 1, 'terrain': {'type': 'asymmetric'},
-        'start': {'x': 1.0, 'y': -0.5, 'yaw': 0.7},
-        'trajectory': {'shape': 'straight', 'length': 0.8, 'speed': 0.1,
-                       'controller': 'closed_loop'},
-        'posture': {'mode': 'nominal'}}
+    document = start_away_document({'shape': 'segments', 'start_time': 1.0, 'segments': [
+        {'vx': 0.1, 'duration': 1.5}, {'vx': 0.1, 'yaw_rate': -0.35, 'duration': 2.0},
+        {'vx': 0.1, 'duration': 4.0}, {'duration': 1.0}]})
     path = root / 'asymmetric_start.yaml'
     path.write_text(yaml.safe_dump(document))
     summary = run_summary(path, root / 'results')
@@ -111,9 +120,21 @@ def test_odom_starts_at_the_start_pose_and_follows_the_terrain_path(start_away):
     assert not s['tipped_over']
 
 
-@pytest.mark.xfail(strict=True, reason='issue 8 item 3: the rover ends 11.6 cm from the '
-                   "path's end: the kinematic odometry drifts 11.3 cm as the wheels slip "
-                   "down the terrain's side edge, crossed obliquely")
 def test_a_start_away_from_the_origin_ends_at_the_paths_end(start_away):
     s, _ = start_away
+    assert s['final_position_error_m'] <= MARGIN * 0.05, s['final_position_error_m']
+    assert s['cross_track_max_m'] <= MARGIN * 0.02, s['cross_track_max_m']
+
+
+@pytest.mark.xfail(strict=True, reason='issue 8 item 3: straight on along 0.7 rad the left '
+                   "wheels climb the raised ground's 0.15 m side edge (67 deg at its "
+                   'steepest, 2.5 wheel radii) and every wheel slips, which no encoder '
+                   'sees: odometry drifts 10.2 cm, the rover ends 10.6 cm off')
+def test_a_straight_path_across_the_side_edge_ends_at_the_paths_end(tmp_path):
+    """In process: the same world and cores as the ROS run (test_inprocess.py)."""
+    path = tmp_path / 'asymmetric_straight.yaml'
+    path.write_text(yaml.safe_dump(start_away_document(
+        {'shape': 'straight', 'length': 0.8, 'speed': 0.1})))
+    s = run_summary(path, tmp_path / 'results', '--transport', 'inprocess')
+    assert not s['tipped_over']
     assert s['final_position_error_m'] <= MARGIN * 0.05, s['final_position_error_m']

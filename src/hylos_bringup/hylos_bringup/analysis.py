@@ -40,11 +40,9 @@ def _rpy(q) -> tuple[float, float, float]:
 def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '') -> list[str]:
     """Names of the float fields of a message that hold NaN or infinity."""
     bad = []
-    for name in message_fields(message):
+    for name in _float_bearing(message):
         value = getattr(message, name)
         path = f'{prefix}{name}'
-        if isinstance(value, (str, bytes, bool, int)):
-            continue
         if isinstance(value, float):
             if not math.isfinite(value) and path not in allowed_nan:
                 bad.append(path)
@@ -57,9 +55,38 @@ def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '
             if numbers.dtype.kind == 'f' and not np.isfinite(numbers).all() and (
                     path not in allowed_nan):
                 bad.append(path)
-        else:
+        elif not isinstance(value, (str, bytes, bool, int)):
             bad.extend(_finite_fields(value, allowed_nan, f'{path}.'))
     return bad
+
+
+# Per message class, the fields that can hold a float: a field's type is the message
+# type's, so one instance tells (an empty sequence stays in, its items unknown).
+_FLOAT_BEARING: dict[type, tuple[str, ...]] = {}
+
+
+def _float_bearing(message) -> tuple[str, ...]:
+    """The fields of ``message``'s type that can hold a float (cached per class)."""
+    names = _FLOAT_BEARING.get(type(message))
+    if names is None:
+        names = tuple(name for name in message_fields(message)
+                      if _may_hold_float(getattr(message, name)))
+        _FLOAT_BEARING[type(message)] = names
+    return names
+
+
+def _may_hold_float(value) -> bool:
+    if isinstance(value, (str, bytes, bool, int)):
+        return False
+    if isinstance(value, float):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind == 'f'
+    if isinstance(value, array.array):
+        return value.typecode in 'fd'
+    if isinstance(value, (list, tuple)):
+        return not value or not isinstance(value[0], (str, bytes, bool, int))
+    return bool(_float_bearing(value))
 
 
 def _command_nan_ok(message) -> bool:
