@@ -14,6 +14,7 @@ from hylos_bringup.scenario import (
     node_parameters,
     reference_trajectory,
     scenario_from_dict,
+    sensor_noise_parameters,
     trajectory_end_time,
     validate_terrain,
 )
@@ -100,6 +101,19 @@ def test_overrides_replace_only_what_they_name():
     assert s.terrain == base.terrain and s.trajectory.shape == base.trajectory.shape
     with pytest.raises(ValueError):
         base.with_overrides(speed=0.0)
+
+
+def test_sensor_noise_adds_the_bridge_noise_and_keeps_the_scenarios_parameters():
+    base = load_scenario('step_up')
+    noisy = base.with_overrides(sensor_noise=True)
+    assert noisy.parameters['inverse_velocity_solver'] == base.parameters[
+        'inverse_velocity_solver']
+    bridge = node_parameters(noisy)['sim_bridge']
+    assert bridge['noise.attitude'] == pytest.approx(0.0017)
+    assert set(sensor_noise_parameters()) == {
+        'noise.attitude', 'noise.gyro', 'noise.accel', 'noise.encoder_resolution',
+        'noise.joint_velocity', 'noise.contact_force'}
+    assert 'sim_bridge' not in base.parameters        # the base scenario is untouched
 
 
 def test_node_parameters_reach_each_node_and_strings_are_quoted():

@@ -166,6 +166,29 @@ def test_slope_posture_holds_in_motion(run, theta, speed):
     assert s['motion_steering_swings'] == 0, s['motion_steering_abs_max_rad']
 
 
+@pytest.mark.parametrize('seed', [1, 2, 3])
+def test_slope_posture_holds_in_motion_with_sensor_noise(run, seed):
+    """slope_45 (the slope whose pi_s sits at the legs' limits) with a Hylos-class rover's
+    sensor noise (``--sensor-noise``), in process, each of three noise seeds (the slope
+    itself has none): every bound of the exact-sensor tests. Inclinometer noise alone once
+    took pi_d from pi_s to the unreachable level platform at the limits (model.posture
+    reachable_posture), 4 deg of pitch in motion."""
+    s = run('slope_45', '--sensor-noise', '--seed', seed, *IN_PROCESS)
+    print(f"\nslope_45 with sensor noise, seed {seed}: loads within "
+          f"{s['load_max_deviation']:.3f}, advance {s['motion_advance_ratio']:.3f}, drift "
+          f"{s['motion_sideways_drift_m']:.4f} m, min load ratio "
+          f"{s['motion_load_ratio_min']:.3f}, roll/pitch error "
+          f"{s['motion_roll_error_max_deg']:.3f}/{s['motion_pitch_error_max_deg']:.3f} deg")
+    assert not s['tipped_over'] and s['non_finite_messages'] == 0
+    assert s['load_max_deviation'] <= 0.10, s['mean_loads_n']
+    assert s['motion_advance_ratio'] >= 0.9, s['motion_advance_m']
+    assert s['motion_sideways_drift_m'] <= 0.02
+    assert s['motion_load_ratio_min'] >= 0.4, s['motion_load_ratio_min_per_wheel']
+    assert s['motion_roll_error_max_deg'] <= 1.0
+    assert s['motion_pitch_error_max_deg'] <= 1.0
+    assert s['motion_steering_swings'] == 0, s['motion_steering_abs_max_rad']
+
+
 def test_curved_path_closed_loop_follows_and_open_loop_drifts(run):
     closed = run('curved_path', '--trajectory', 'closed_loop', *IN_PROCESS)
     opened = run('curved_path', '--trajectory', 'open_loop', *IN_PROCESS)

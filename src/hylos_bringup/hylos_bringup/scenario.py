@@ -50,6 +50,14 @@ class Terrain:
     options: dict = field(default_factory=dict)
 
 
+def sensor_noise_parameters() -> dict[str, float]:
+    """The sim_bridge noise parameters of a Hylos-class rover's sensors
+    (config/sensor_noise.yaml)."""
+    document = yaml.safe_load(config_path('sensor_noise.yaml').read_text(encoding='utf-8'))
+    return {str(key): positive(value, f'sensor_noise.yaml: {key}')
+            for key, value in document.items()}
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """Planned horizontal motion: a shape of ``length`` metres run at ``speed`` m/s.
@@ -103,9 +111,15 @@ class Scenario:
 
     def with_overrides(self, *, posture_control=None, trajectory=None, terrain_file=None,
                        cell_size=None, height_scale=None, speed=None, duration=None,
-                       seed=None, gui=None) -> 'Scenario':
-        """The scenario with the run_scenario command-line options applied."""
+                       seed=None, gui=None, sensor_noise=False) -> 'Scenario':
+        """The scenario with the run_scenario command-line options applied;
+        ``sensor_noise`` adds the bridge noise of config/sensor_noise.yaml
+        (:func:`sensor_noise`) over the scenario's own."""
         terrain, traj, changes = self.terrain, self.trajectory, {}
+        if sensor_noise:
+            parameters = {node: dict(values) for node, values in self.parameters.items()}
+            parameters.setdefault('sim_bridge', {}).update(sensor_noise_parameters())
+            changes['parameters'] = parameters
         if terrain_file is not None:
             terrain = replace(terrain, kind='heightmap', file=str(terrain_file))
         if cell_size is not None:

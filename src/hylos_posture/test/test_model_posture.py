@@ -20,6 +20,7 @@ from hylos_posture.model.posture import (
     reachable_posture,
     slope_angles,
     slope_configuration,
+    slope_ground_normal,
     slope_posture,
 )
 from hylos_posture.model.state_velocity import state_velocity
@@ -131,6 +132,20 @@ def test_reachable_posture_clips_towards_nominal():
     assert leg_angles_for_posture(GEOMETRY, clipped).within_limits
     np.testing.assert_allclose(clipped[[0, 1, 3, 4, 5, 6]], nominal[[0, 1, 3, 4, 5, 6]])
 
+
+def test_reachable_posture_where_the_nominal_is_out_of_reach_keeps_the_request():
+    """On a 30 deg slope the level nominal posture is out of reach, so no segment from it
+    clips: a request just past the limits (pi_s of a slope read with inclinometer noise)
+    stays the request, it does not turn into that level platform (a 22 deg pitch step)."""
+    eta, theta = np.radians(30.0), np.radians(45.0)
+    pi_s = slope_posture(GEOMETRY, eta, theta)
+    ground = rotation_matrix(0.0, pi_s[1]) @ slope_ground_normal(eta, theta)
+    assert legs_within_limits(GEOMETRY, pi_s, ground)[0]
+    assert not legs_within_limits(GEOMETRY, nominal_posture(GEOMETRY), ground)[0]
+    request = pi_s + np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
+    assert not legs_within_limits(GEOMETRY, request, ground)[0]
+    np.testing.assert_array_equal(reachable_posture(GEOMETRY, request, ground), request)
+    np.testing.assert_array_equal(reachable_posture(GEOMETRY, pi_s, ground), pi_s)
 
 
 def test_legs_within_limits_is_the_leg_solution_of_each_posture():

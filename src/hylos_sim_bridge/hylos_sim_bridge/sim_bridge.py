@@ -212,7 +212,7 @@ class SimBridge(SuiteNode):
         writer = TfWriter([(WORLD_FRAME, self.odom_frame)]
                           + [(t.parent, t.child) for t in statics])
         set_transform(writer.transform(self.odom_frame),
-                      (0.0, 0.0, float(self.world.read().position[2])), (0.0, 0.0, 0.0, 1.0))
+                      (0.0, 0.0, float(self.world.base_position()[2])), (0.0, 0.0, 0.0, 1.0))
         for t in statics:
             set_transform(writer.transform(t.child), t.translation, t.rotation)
         self.pub_tf_static = create_tf_publisher(self, static=True)

@@ -454,6 +454,11 @@ class HylosWorld:
 
     # -- sensing ------------------------------------------------------------------------
 
+    def base_position(self) -> np.ndarray:
+        """Ground truth: the position of G in world, without a sensor reading (no noise
+        drawn, so the seeded readings stay those of one read per control step)."""
+        return np.array(self.client.getBasePositionAndOrientation(self.robot)[0])
+
     def read(self) -> Readings:
         """The sensors at :attr:`time` (noise drawn from the seeded generator)."""
         c, noise, rng = self.client, self.noise, self._rng

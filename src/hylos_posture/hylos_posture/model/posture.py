@@ -470,14 +470,19 @@ def reachable_posture(geometry, posture, ground_normal=None, *, levels: int = 3,
     from the nominal posture towards it before the first one whose legs leave their
     limits, so the direction of the request is kept: ``levels`` grids of ``samples``
     steps, each within the step of the previous one where the limits were first left
-    (32^3: 3e-5 of the segment). Returns the nominal posture if even that fails.
+    (32^3: 3e-5 of the segment). Where the nominal posture is out of reach itself (a
+    steep slope: the level platform's legs leave their limits), no segment from it
+    clips, and the request is returned as it is: the joint limits hold the legs on their
+    way to it. (Returning the nominal posture there turned a slope posture read just past
+    the limits, with inclinometer noise, into the unreachable level platform: a 22 deg
+    step of the desired pitch.)
     """
     posture = _posture_vector(posture)
     if legs_within_limits(geometry, posture, ground_normal)[0]:
         return posture
     start = nominal_posture(geometry)
     if not legs_within_limits(geometry, start, ground_normal)[0]:
-        return start
+        return posture
     low, high = 0.0, 1.0
     for _ in range(levels):
         s = np.linspace(low, high, samples + 1)
