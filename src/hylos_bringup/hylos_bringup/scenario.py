@@ -114,7 +114,7 @@ class Scenario:
                        seed=None, gui=None, sensor_noise=False) -> 'Scenario':
         """The scenario with the run_scenario command-line options applied;
         ``sensor_noise`` adds the bridge noise of config/sensor_noise.yaml
-        (:func:`sensor_noise`) over the scenario's own."""
+        (:func:`sensor_noise_parameters`) over the scenario's own."""
         terrain, traj, changes = self.terrain, self.trajectory, {}
         if sensor_noise:
             parameters = {node: dict(values) for node, values in self.parameters.items()}
