@@ -3,6 +3,7 @@ decoder from the schemas we write), the bag-to-time-series join, plots and compa
 
 import json
 import math
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -43,6 +44,25 @@ def test_cross_track_is_the_distance_to_the_polyline():
     errors = metrics.path_errors(np.arange(4.0), points, path, np.array([-1.0, 0.5]))
     assert errors['final_position_error_m'] == pytest.approx(0.5)
     assert errors['cross_track_max_m'] == pytest.approx(math.sqrt(2.0))
+
+
+def test_cross_track_of_a_long_run_is_the_same_in_bounded_memory():
+    """A 10-minute soak (60,000 samples against a path of 6,000) once took 24 GB in one
+    broadcast: the blocks give the same distances (the brute force below, point by point)
+    with memory bounded by the block, not by samples x path points."""
+    rng = np.random.default_rng(3)
+    path = np.cumsum(rng.normal(size=(3000, 2)) * 0.01, axis=0)
+    points = path[rng.integers(0, len(path), 10000)] + rng.normal(size=(10000, 2)) * 0.05
+    tracemalloc.start()
+    errors = metrics.cross_track_errors(points, path)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 300e6, peak                        # all pairs at once: about 2 GB
+    a, ab = path[:-1], np.diff(path, axis=0)
+    for k in rng.integers(0, len(points), 50):
+        u = np.clip(((points[k] - a) * ab).sum(axis=1) / (ab * ab).sum(axis=1), 0.0, 1.0)
+        brute = np.min(np.hypot(*(points[k] - a - u[:, None] * ab).T))
+        assert errors[k] == pytest.approx(brute, abs=1e-12)
 
 
 def test_vertical_loads_rotate_base_forces_to_the_world_vertical():

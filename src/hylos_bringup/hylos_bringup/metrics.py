@@ -22,8 +22,14 @@ def attitude_errors(t: np.ndarray, actual: np.ndarray, desired: np.ndarray,
     return float(np.max(np.abs(error))), float(np.sqrt(np.mean(error**2)))
 
 
+# Point-segment pairs per block of cross_track_errors: its memory stays about 100 MB
+# whatever the run's length (all pairs at once took 24 GB for a 10-minute soak).
+PAIRS_PER_BLOCK = 1 << 20
+
+
 def cross_track_errors(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Distance of each point (n, 2) to the planned polyline path (m, 2)."""
+    """Distance of each point (n, 2) to the planned polyline path (m, 2), in blocks of
+    points of at most PAIRS_PER_BLOCK point-segment pairs."""
     points, path = np.asarray(points, dtype=float), np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != 2 or len(path) < 1:
         raise ValueError(f'path: expected (m, 2) with m >= 1, got {path.shape}')
@@ -34,10 +40,17 @@ def cross_track_errors(points: np.ndarray, path: np.ndarray) -> np.ndarray:
         return np.linalg.norm(points - path[0], axis=1)
     a, b = path[:-1], path[1:]
     ab = b - a
-    rel = points[:, None, :] - a[None, :, :]
-    u = np.clip(np.einsum('nkj,kj->nk', rel, ab) / np.einsum('kj,kj->k', ab, ab), 0.0, 1.0)
-    nearest = a[None] + u[..., None] * ab[None]
-    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1)
+    length2 = np.einsum('kj,kj->k', ab, ab)
+    out = np.empty(len(points))
+    size = max(1, PAIRS_PER_BLOCK // len(ab))
+    for start in range(0, len(points), size):
+        block = points[start:start + size]
+        rel = block[:, None, :] - a[None, :, :]
+        u = np.clip(np.einsum('nkj,kj->nk', rel, ab) / length2, 0.0, 1.0)
+        nearest = a[None] + u[..., None] * ab[None]
+        out[start:start + size] = np.min(np.linalg.norm(block[:, None, :] - nearest, axis=2),
+                                         axis=1)
+    return out
 
 
 def path_errors(t: np.ndarray, position: np.ndarray, path: np.ndarray,
