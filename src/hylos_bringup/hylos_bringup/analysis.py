@@ -55,7 +55,7 @@ def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '
             if numbers.dtype.kind == 'f' and not np.isfinite(numbers).all() and (
                     path not in allowed_nan):
                 bad.append(path)
-        elif not isinstance(value, (str, bytes, bool, int)):
+        else:   # a nested message (_float_bearing left out ints, strings and bools)
             bad.extend(_finite_fields(value, allowed_nan, f'{path}.'))
     return bad
 
