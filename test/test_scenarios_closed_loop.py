@@ -140,19 +140,10 @@ def test_slope_posture_equalises_the_vertical_loads(run, theta):
     assert adaptive['roll_error_rms_deg'] < 1.0
 
 
-@pytest.mark.parametrize('speed', [0.03, 0.06])
-@pytest.mark.parametrize('theta', [0, 45, 90])
-def test_slope_posture_holds_in_motion(run, theta, speed):
-    """Issue 8 item 1, judged on the whole motion phase (ground truth): the rover
-    advances, does not drift sideways, no wheel loses its load even for a moment, the
-    attitude holds, and the steering never swings from one side to the other. At 0.03 m/s
-    the run of the load test; at 0.06 m/s in process (``IN_PROCESS``), cut 0.5 s after the
-    shorter motion ends."""
-    if speed == 0.03:
-        s = slope_run(run, theta)
-    else:
-        s = run(f'slope_{theta}', '--speed', speed, '--duration', 7.5, *IN_PROCESS)
-    print(f"\nslope_{theta} at {speed} m/s: advance {s['motion_advance_ratio']:.3f}, drift "
+def _holds_in_motion(s, label: str):
+    """Issue 8 item 1's bounds over the motion phase (ground truth), its figures printed
+    after ``label``."""
+    print(f"\n{label}: advance {s['motion_advance_ratio']:.3f}, drift "
           f"{s['motion_sideways_drift_m']:.4f} m, min load ratio "
           f"{s['motion_load_ratio_min']:.3f}, roll/pitch error "
           f"{s['motion_roll_error_max_deg']:.3f}/{s['motion_pitch_error_max_deg']:.3f} deg, "
@@ -166,6 +157,21 @@ def test_slope_posture_holds_in_motion(run, theta, speed):
     assert s['motion_steering_swings'] == 0, s['motion_steering_abs_max_rad']
 
 
+@pytest.mark.parametrize('speed', [0.03, 0.06])
+@pytest.mark.parametrize('theta', [0, 45, 90])
+def test_slope_posture_holds_in_motion(run, theta, speed):
+    """Issue 8 item 1, judged on the whole motion phase (ground truth): the rover
+    advances, does not drift sideways, no wheel loses its load even for a moment, the
+    attitude holds, and the steering never swings from one side to the other. At 0.03 m/s
+    the run of the load test; at 0.06 m/s in process (``IN_PROCESS``), cut 0.5 s after the
+    shorter motion ends."""
+    if speed == 0.03:
+        s = slope_run(run, theta)
+    else:
+        s = run(f'slope_{theta}', '--speed', speed, '--duration', 7.5, *IN_PROCESS)
+    _holds_in_motion(s, f'slope_{theta} at {speed} m/s')
+
+
 @pytest.mark.parametrize('seed', [1, 2, 3])
 def test_slope_posture_holds_in_motion_with_sensor_noise(run, seed):
     """slope_45 (the slope whose pi_s sits at the legs' limits) with a Hylos-class rover's
@@ -174,19 +180,10 @@ def test_slope_posture_holds_in_motion_with_sensor_noise(run, seed):
     took pi_d from pi_s to the unreachable level platform at the limits (model.posture
     reachable_posture), 4 deg of pitch in motion."""
     s = run('slope_45', '--sensor-noise', '--seed', seed, *IN_PROCESS)
-    print(f"\nslope_45 with sensor noise, seed {seed}: loads within "
-          f"{s['load_max_deviation']:.3f}, advance {s['motion_advance_ratio']:.3f}, drift "
-          f"{s['motion_sideways_drift_m']:.4f} m, min load ratio "
-          f"{s['motion_load_ratio_min']:.3f}, roll/pitch error "
-          f"{s['motion_roll_error_max_deg']:.3f}/{s['motion_pitch_error_max_deg']:.3f} deg")
     assert not s['tipped_over'] and s['non_finite_messages'] == 0
     assert s['load_max_deviation'] <= 0.10, s['mean_loads_n']
-    assert s['motion_advance_ratio'] >= 0.9, s['motion_advance_m']
-    assert s['motion_sideways_drift_m'] <= 0.02
-    assert s['motion_load_ratio_min'] >= 0.4, s['motion_load_ratio_min_per_wheel']
-    assert s['motion_roll_error_max_deg'] <= 1.0
-    assert s['motion_pitch_error_max_deg'] <= 1.0
-    assert s['motion_steering_swings'] == 0, s['motion_steering_abs_max_rad']
+    _holds_in_motion(s, f"slope_45 with sensor noise, seed {seed}, loads within "
+                        f"{s['load_max_deviation']:.3f}")
 
 
 def test_curved_path_closed_loop_follows_and_open_loop_drifts(run):
