@@ -15,6 +15,7 @@ node adapter. Writes the same results folder (summary.json, timeseries.csv, plot
 without the bag.
 """
 
+import math
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -203,16 +204,18 @@ class Pipeline:
             odometry = self.estimator.odometry(out.estimate, joints, velocity, gyro)
         except (ValueError, np.linalg.LinAlgError):
             return None
-        if not (np.isfinite(odometry.position).all() and np.isfinite(odometry.attitude).all()
-                and np.isfinite(odometry.linear_velocity).all()):
+        # One sum is finite exactly when every term is.
+        if not math.isfinite(sum(odometry.position.tolist()) + sum(odometry.attitude.tolist())
+                             + sum(odometry.linear_velocity.tolist())):
             return None
-        q = quaternion_from_rpy(*odometry.attitude)
-        yaw = rpy_from_quaternion(np.array([float(v) for v in q]))[2]
-        pose = np.array([*(float(v) for v in odometry.position[:2]), yaw])
-        result = self.trajectory.command(stamp * 1e-9, pose)
-        velocity = result.velocity if np.isfinite(result.velocity).all() else np.zeros(3)
-        self.cmd_vel = (stamp, np.array([float(v) for v in velocity]))
-        return np.array([*odometry.position, analysis._rpy(_quaternion(q))[2]])
+        # The pose as the odom message carries it: the attitude through its quaternion.
+        yaw = rpy_from_quaternion(quaternion_from_rpy(*odometry.attitude.tolist()))[2]
+        x, y, z = odometry.position.tolist()
+        result = self.trajectory.command(stamp * 1e-9, np.array([x, y, yaw]))
+        velocity = result.velocity.tolist()
+        self.cmd_vel = (stamp, np.array(velocity if math.isfinite(sum(velocity))
+                                        else [0.0, 0.0, 0.0]))
+        return np.array([x, y, z, yaw])
 
 
 def make_world(values: dict) -> tuple[HylosWorld, int, int, bool]:

@@ -6,7 +6,11 @@ from hylos_description.geometry import load_default_geometry
 from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.contact import contact_frames, contact_points
 from hylos_posture.model.inverse_velocity import wheelbase_jacobian
-from hylos_posture.model.kinematics import Configuration, leg_kinematics
+from hylos_posture.model.kinematics import (
+    Configuration,
+    contact_force_components,
+    leg_kinematics,
+)
 from hylos_posture.model.leg import leg_jacobians, steering_axes, wheel_axes, wheel_centres
 from hylos_posture.model.rotations import euler_rates, t_phi
 from hylos_posture.model.sampling import random_configuration
@@ -107,6 +111,22 @@ def test_leg_kinematics_is_the_leg_and_contact_functions(seed):
         for name, value in expected.items():
             np.testing.assert_allclose(getattr(kin, name), value, rtol=0, atol=1e-15,
                                        err_msg=name)
+
+
+@pytest.mark.parametrize('seed', SEEDS)
+def test_contact_force_components_are_the_forces_in_the_contact_frames(seed):
+    """f . t_i and f . l_i in floats against the frames of leg_kinematics."""
+    rng = np.random.default_rng(seed)
+    c = random_configuration(GEOMETRY, rng)
+    forces = rng.uniform(-100.0, 100.0, (4, 3))
+    frames = leg_kinematics(GEOMETRY, c).contact_frames
+    along, lateral = contact_force_components(GEOMETRY, c, forces)
+    np.testing.assert_allclose(along, np.einsum('ij,ij->i', forces, frames[:, :, 0]),
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lateral, np.einsum('ij,ij->i', forces, frames[:, :, 1]),
+                               rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match='shape'):
+        contact_force_components(GEOMETRY, c, forces[:3])
 
 
 @pytest.mark.parametrize('seed', SEEDS)

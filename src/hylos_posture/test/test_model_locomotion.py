@@ -123,7 +123,11 @@ def test_alignment_is_full_when_steered_zero_when_far_and_linear_between():
     assert steering_alignment(target, target + [0, 0, 0, MISALIGNED_STEERING_ERROR]) == 0.0
     middle = (ALIGNED_STEERING_ERROR + MISALIGNED_STEERING_ERROR) / 2
     assert steering_alignment(target, target - [middle, 0, 0, 0]) == pytest.approx(0.5)
-    assert steering_alignment(target, [np.nan, 0, 0, 0]) == 0.0
+    # A non-finite angle anywhere means unknown steering, not the others' error.
+    for leg in range(4):
+        measured = target.copy()
+        measured[leg] = np.nan if leg % 2 else np.inf
+        assert steering_alignment(target, measured) == 0.0
     with pytest.raises(ValueError):
         steering_alignment(target, target, start=0.3, full=0.2)
 

@@ -11,6 +11,7 @@ from hylos_posture.model.control import (
     posture_rate,
     reference_normal_forces,
     stance_twist_mode,
+    traction_correction,
     twist_mode,
 )
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
@@ -199,3 +200,20 @@ def test_only_the_least_loaded_wheel_below_its_share_is_lifted():
         lifted_wheels(f_0, f_0, 1.0)
     with pytest.raises(ValueError):
         lifted_wheel_correction([True, False, False, False], -0.1)
+
+
+def test_traction_correction_shares_the_traction_in_proportion_to_the_loads():
+    """s_t = K_t (f_t - f_n sum(f_t) / sum(f_n)): zero at equal friction ratios, a wheel
+    pushing more than its share slows, and the sum is zero for equal normal loads."""
+    f_n = np.array([30.0, 20.0, 25.0, 25.0])
+    np.testing.assert_allclose(traction_correction(0.2 * f_n, f_n, 1e-3), 0.0, atol=1e-15)
+    f_t = np.array([10.0, 2.0, 5.0, 3.0])
+    expected = 1e-3 * (f_t - f_n * f_t.sum() / f_n.sum())
+    np.testing.assert_allclose(traction_correction(f_t, f_n, 1e-3), expected, rtol=1e-15)
+    assert traction_correction(f_t, np.full(4, 25.0), 1e-3).sum() == pytest.approx(0.0)
+    np.testing.assert_array_equal(traction_correction(f_t, np.zeros(4), 1e-3), 0.0)
+    for bad in ({'k_t': -1.0}, {'k_t': np.nan}, {'f_t': [1.0, np.nan, 0.0, 0.0]},
+                {'f_n': [1.0, 2.0, 3.0]}):
+        args = {'f_t': f_t, 'f_n': f_n, 'k_t': 1e-3, **bad}
+        with pytest.raises(ValueError):
+            traction_correction(**args)

@@ -40,6 +40,10 @@ def test_sample_interpolates_and_differentiates():
     # Before the start and after the end the reference stands still.
     assert np.all(path.sample(-1.0)[2] == 0.0) and np.all(path.sample(5.0)[2] == 0.0)
     np.testing.assert_allclose(path.sample(5.0)[0], [1.0, 2.0])
+    # At a pose stamp the segment that starts there is sampled.
+    p, _, v, _ = path.sample(1.0)
+    np.testing.assert_array_equal(p, [1.0, 0.0])
+    np.testing.assert_array_equal(v, [0.0, 1.0])
 
 
 def test_yaw_interpolates_the_short_way():

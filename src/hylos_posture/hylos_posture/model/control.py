@@ -14,14 +14,17 @@ RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
 
 def _values(value, size: int, name: str) -> list[float]:
     """value as ``size`` finite Python floats (a scalar is repeated); ValueError if not."""
-    if np.ndim(value) == 0:
+    if isinstance(value, np.ndarray) and value.shape == (size,) and value.dtype == float:
+        values = value.tolist()   # the usual case, every cycle: no conversion
+    elif np.ndim(value) == 0:
         values = [float(value)] * size
     else:
         array = np.asarray(value, dtype=float)
         if array.shape != (size,):
             raise ValueError(f'{name} must have shape ({size},), got {array.shape}')
         values = array.tolist()
-    if not all(map(math.isfinite, values)):
+    # One sum is finite exactly when every term is (NaN and inf propagate).
+    if not math.isfinite(sum(values)):
         raise ValueError(f'{name} must be finite')
     return values
 
@@ -216,11 +219,13 @@ def traction_correction(f_t, f_n, k_t) -> np.ndarray:
     loads. Equal f_t / f_n also keeps every wheel equally far from sliding. The sum of
     f_t is left to statics: sum(s_t) is zero for equal normal loads.
     """
-    f_t, f_n = _vector(f_t, 4, 'f_t'), _vector(f_n, 4, 'f_n')
+    f_t, f_n = _values(f_t, 4, 'f_t'), _values(f_n, 4, 'f_n')
     k_t = float(k_t)
-    if not (np.isfinite(k_t) and k_t >= 0.0):
+    if not (math.isfinite(k_t) and k_t >= 0.0):
         raise ValueError('k_t must be finite and non-negative')
-    total = float(np.sum(f_n))
+    # Python floats: the solver calls this twice per cycle on 4-vectors.
+    total = sum(f_n)
     if total <= 0.0:
         return np.zeros(4)
-    return k_t * (f_t - f_n * float(np.sum(f_t)) / total)
+    pushed = sum(f_t)
+    return np.array([k_t * (t - n * pushed / total) for t, n in zip(f_t, f_n, strict=True)])

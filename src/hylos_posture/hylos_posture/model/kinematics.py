@@ -162,3 +162,34 @@ def leg_kinematics(geometry, configuration: Configuration, exact: bool = True
         centres=np.array(centres), steering_axes=np.array(steering), wheel_axes=np.array(axes),
         contact_points=np.array(points), contact_frames=np.array(frames),
         leg_jacobians=np.array(jacobians), exact=exact)
+
+
+def contact_force_components(geometry, configuration: Configuration, forces
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """(f . t_i, f . l_i) (4,) each: the forces (4,3) in base_link along each wheel's
+    rolling and lateral directions, t_i = y_i x n_i / |y_i x n_i| and l_i = n_i x t_i (the
+    contact frame of :func:`leg_kinematics`), without the rest of its evaluation: the
+    solver's traction share needs only these, every cycle."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.shape != (4, 3):
+        raise ValueError(f'forces must have shape (4, 3), got {forces.shape}')
+    c = configuration
+    along, lateral, flat = [], [], []
+    for leg, (a, b, g, (nx, ny, nz), (fx, fy, fz)) in enumerate(zip(
+            c.alpha.tolist(), c.beta.tolist(), c.gamma.tolist(), c.normals.tolist(),
+            forces.tolist(), strict=True)):
+        sab, cab, sg = math.sin(a + b), math.cos(a + b), math.sin(g)
+        yx, yy, yz = sg * sab, math.cos(g), -sg * cab
+        tx, ty, tz = yy * nz - yz * ny, yz * nx - yx * nz, yx * ny - yy * nx
+        size = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if size < PARALLEL_TOLERANCE:
+            flat.append(leg)
+            continue
+        tx, ty, tz = tx / size, ty / size, tz / size
+        lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        along.append(fx * tx + fy * ty + fz * tz)
+        lateral.append(fx * lx + fy * ly + fz * lz)
+    if flat:
+        raise ValueError(f'wheel axis parallel to the contact normal (wheel lying flat) on '
+                         f'legs {flat}')
+    return np.array(along), np.array(lateral)

@@ -24,6 +24,8 @@ either
 The posture part of xi_dot goes on meanwhile.
 """
 
+import math
+
 import numpy as np
 
 # rad: steering error below which the wheels drive at the full command (the lag of a
@@ -35,9 +37,14 @@ MISALIGNED_STEERING_ERROR = 0.35
 
 def steering_error(gamma_target: np.ndarray, gamma_measured: np.ndarray) -> float:
     """The largest |gamma_target - gamma_measured| over the legs (rad); inf if not finite."""
-    error = float(np.max(np.abs(np.asarray(gamma_target, float)
-                                - np.asarray(gamma_measured, float))))
-    return error if np.isfinite(error) else float('inf')
+    target = np.asarray(gamma_target, float).tolist()
+    measured = np.asarray(gamma_measured, float).tolist()
+    if len(target) != len(measured):
+        raise ValueError(f'{len(target)} target angles against {len(measured)} measured')
+    # One sum is finite exactly when every term is (NaN and inf propagate).
+    if not math.isfinite(sum(target) + sum(measured)):
+        return float('inf')
+    return max(abs(t - m) for t, m in zip(target, measured, strict=True))
 
 
 def steering_alignment(gamma_target: np.ndarray, gamma_measured: np.ndarray,

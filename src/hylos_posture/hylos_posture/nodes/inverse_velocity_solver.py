@@ -63,7 +63,11 @@ from hylos_posture.model.control import (
     traction_correction,
 )
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
-from hylos_posture.model.kinematics import Configuration, leg_kinematics
+from hylos_posture.model.kinematics import (
+    Configuration,
+    contact_force_components,
+    leg_kinematics,
+)
 from hylos_posture.model.locomotion import (
     ALIGNED_STEERING_ERROR,
     rolling_wheel_rates,
@@ -264,18 +268,16 @@ class InverseVelocitySolverCore:
             if traction:
                 # f_t, f_l along each wheel's t_i (omega drives it) and l_i (the steering
                 # leans the heading towards it), DESIGN.md sec. 3.
-                frames = leg_kinematics(self.geometry, configuration).contact_frames
-                measured = np.asarray(contact_forces, float)
+                along, lateral = contact_force_components(self.geometry, configuration,
+                                                          contact_forces)
                 # The traction along each wheel's direction of travel: a wheel on a
                 # reversed root (spot turn, crab at -pi/2) pushes along -t_i, and shared
                 # in its own t_i the reversed wheels' pushes cancel the others' in
                 # sum(f_t), so that every wheel of a spot turn counted as pushing more than
                 # its share and all rolled slower (5 % of the yaw rate, winding up).
-                travel = self._travel
-                f_t = travel * np.einsum('ij,ij->i', measured, frames[:, :, 0])
-                f_l = np.einsum('ij,ij->i', measured, frames[:, :, 1])
-                error = np.concatenate((error, traction_correction(f_t, f_n, 1.0),
-                                        traction_correction(f_l, f_n, 1.0)))
+                error = np.concatenate((error,
+                                        traction_correction(self._travel * along, f_n, 1.0),
+                                        traction_correction(lateral, f_n, 1.0)))
             error = self.filtered_force_error(stamp, error)
             s_n = np.clip(contact_force_correction(
                 error[:4], np.zeros(4), self.contact_force_gain,

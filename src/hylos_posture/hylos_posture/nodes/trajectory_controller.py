@@ -21,6 +21,8 @@ remaining path to the new odometry (the rigid motion taking the last pose before
 onto the first one after it), so the path goes on from where the rover is.
 """
 
+import bisect
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -137,18 +139,33 @@ class ReferencePath:
     def sample(self, t: float):
         """(position (2,), yaw, velocity (2,), yaw_rate) of the reference at t; it holds the
         first pose before the start and the last one after the end."""
-        times = self.times
+        x, y, yaw, vx, vy, yaw_rate = self.sample_floats(t)
+        return np.array([x, y]), yaw, np.array([vx, vy]), yaw_rate
+
+    def sample_floats(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """:meth:`sample` as (x, y, yaw, vx, vy, yaw_rate) floats: the controller samples
+        once per odom, where numpy scalars cost several times the arithmetic."""
+        times, xy, yaw = self._lists
         if t <= times[0] or len(times) == 1:
-            return self.xy[0].copy(), float(self.yaw[0]), np.zeros(2), 0.0
+            return (*xy[0], yaw[0], 0.0, 0.0, 0.0)
         if t >= times[-1]:
-            return self.xy[-1].copy(), float(self.yaw[-1]), np.zeros(2), 0.0
-        j = int(np.searchsorted(times, t, side='right')) - 1
+            return (*xy[-1], yaw[-1], 0.0, 0.0, 0.0)
+        j = bisect.bisect_right(times, t) - 1
         span = times[j + 1] - times[j]
         s = (t - times[j]) / span
-        dxy = self.xy[j + 1] - self.xy[j]
-        dyaw = self.yaw[j + 1] - self.yaw[j]
-        return (self.xy[j] + s * dxy, float(self.yaw[j] + s * dyaw), dxy / span,
-                float(dyaw / span))
+        (x0, y0), (x1, y1) = xy[j], xy[j + 1]
+        dx, dy, dyaw = x1 - x0, y1 - y0, yaw[j + 1] - yaw[j]
+        return x0 + s * dx, y0 + s * dy, yaw[j] + s * dyaw, dx / span, dy / span, dyaw / span
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """(first, last) pose stamp time (s)."""
+        times = self._lists[0]
+        return times[0], times[-1]
+
+    @functools.cached_property
+    def _lists(self) -> tuple[list, list, list]:
+        return self.times.tolist(), self.xy.tolist(), self.yaw.tolist()
 
 
 @dataclass(frozen=True)
@@ -190,44 +207,45 @@ class TrajectoryControllerCore:
         path = self.path
         if path is None:
             return TrajectoryCommand(self.constant_velocity.copy(), np.zeros(5), 'idle')
-        p_ref, yaw_ref, v_ref, w_ref = path.sample(t)
-        duration = path.times[-1] - path.times[0]
-        progress = 1.0 if duration <= 0.0 else float(
-            np.clip((t - path.times[0]) / duration, 0.0, 1.0))
-        state = ('waiting' if t < path.times[0] else
-                 'finished' if t >= path.times[-1] else 'tracking')
+        x_ref, y_ref, yaw_ref, vx_ref, vy_ref, w_ref = path.sample_floats(t)
+        start, end = path.span
+        duration = end - start
+        progress = 1.0 if duration <= 0.0 else min(max((t - start) / duration, 0.0), 1.0)
+        state = 'waiting' if t < start else 'finished' if t >= end else 'tracking'
         errors = np.zeros(5)
         errors[4] = progress
         if pose is not None:
+            x, y, heading = (float(v) for v in pose[:3])
             c, s = math.cos(yaw_ref), math.sin(yaw_ref)
-            d = p_ref - pose[:2]
-            errors[:4] = (c * d[0] + s * d[1], -s * d[0] + c * d[1],
-                          wrap_angle(yaw_ref - pose[2]), math.hypot(d[0], d[1]))
+            dx, dy = x_ref - x, y_ref - y
+            along, cross = c * dx + s * dy, -s * dx + c * dy
+            heading_error = wrap_angle(yaw_ref - heading)
+            errors[:4] = (along, cross, heading_error, math.hypot(dx, dy))
         if state != 'tracking':
             return TrajectoryCommand(np.zeros(3), errors, state)
         if self.mode == 'closed_loop' and pose is not None:
-            c, s = math.cos(yaw_ref), math.sin(yaw_ref)
             # While the reference stands still only the along-track error is held: a
             # cross-track or heading correction at rest is a crab or a spin on the spot
             # that the steering must swing round for (the wheels hold below the solver's
             # hold_speed), and on a slope the posture's roll correction alone moves G
             # sideways by centimetres before the motion starts.
-            moving = bool(np.any(v_ref != 0.0) or w_ref != 0.0)
-            along = self.gains[0] * errors[0]
-            cross = self.gains[1] * errors[1] if moving else 0.0
-            v_world = v_ref + np.array([c * along - s * cross, s * along + c * cross])
-            yaw_rate = w_ref + (self.gains[2] * errors[2] if moving else 0.0)
-            heading = pose[2]
+            moving = vx_ref != 0.0 or vy_ref != 0.0 or w_ref != 0.0
+            gain_along, gain_cross, gain_heading = self.gains.tolist()
+            along = gain_along * along
+            cross = gain_cross * cross if moving else 0.0
+            vx = vx_ref + (c * along - s * cross)
+            vy = vy_ref + (s * along + c * cross)
+            yaw_rate = w_ref + (gain_heading * heading_error if moving else 0.0)
         else:
-            v_world, yaw_rate, heading = v_ref, w_ref, yaw_ref
+            vx, vy, yaw_rate, heading = vx_ref, vy_ref, w_ref, yaw_ref
         c, s = math.cos(heading), math.sin(heading)
-        velocity = np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1],
-                             yaw_rate])
-        speed = math.hypot(velocity[0], velocity[1])
+        forward, sideways = c * vx + s * vy, -s * vx + c * vy
+        speed = math.hypot(forward, sideways)
         if speed > self.max_linear:
-            velocity[:2] *= self.max_linear / speed
-        velocity[2] = float(np.clip(velocity[2], -self.max_yaw_rate, self.max_yaw_rate))
-        return TrajectoryCommand(velocity, errors, state)
+            scale = self.max_linear / speed
+            forward, sideways = forward * scale, sideways * scale
+        yaw_rate = min(max(yaw_rate, -self.max_yaw_rate), self.max_yaw_rate)
+        return TrajectoryCommand(np.array([forward, sideways, yaw_rate]), errors, state)
 
 
 class TrajectoryController(SuiteNode):
