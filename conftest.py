@@ -21,5 +21,21 @@ def pytest_addoption(parser):
                      help='long variants: 10^4 fuzzed messages per input topic (test_fuzz)')
 
 
+def pytest_collection_modifyitems(config, items):
+    """Files with closed-loop runs first, then topic-level ones, then the rest (each file's
+    tests together, in their order): scripts/test.sh's workers start on the long files and
+    the short ones fill in around them, instead of one long file running on alone at the
+    end."""
+    rank = {}
+    for item in items:
+        kind = 0 if item.get_closest_marker('closed_loop') else \
+            1 if item.get_closest_marker('topic') else 2
+        rank[item.path] = min(rank.get(item.path, kind), kind)
+    first = {}
+    for index, item in enumerate(items):
+        first.setdefault(item.path, index)
+    items.sort(key=lambda item: (rank[item.path], first[item.path]))
+
+
 def pytest_unconfigure(config):
     _SESSION_LEASE.release()

@@ -1,15 +1,36 @@
 #!/usr/bin/env bash
 # Sets everything up, then lints and runs every test (unit, topic-level, closed-loop).
 # Exits non-zero when lint fails, any test fails, or no test ran.
+#
+# Without arguments pytest runs twice: every test but the `serial` ones on
+# HYLOS_TEST_WORKERS workers (default 2, pytest-xdist; one test file per worker at a
+# time, so a file's module fixtures run once), then the `serial` ones (timing-sensitive:
+# real-time rigs, kill times) alone on the machine. Arguments go to one plain pytest run
+# over src and test instead (`bash scripts/test.sh -m 'not closed_loop'`).
 set -eo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$HYLOS_ROOT"
 echo '[test] ruff check'
 ruff check .
-echo '[test] pytest'
+PYTEST=(python -m pytest -p no:cacheprovider --import-mode=importlib)
 set +e
-python -m pytest -p no:cacheprovider --import-mode=importlib "$@" src test
-rc=$?
+if [ "$#" -gt 0 ]; then
+  echo '[test] pytest'
+  "${PYTEST[@]}" "$@" src test
+  rc=$?
+  if [ "$rc" -eq 5 ]; then echo '[test] no test ran' >&2; exit 1; fi
+  exit "$rc"
+fi
+workers=${HYLOS_TEST_WORKERS:-2}
+echo "[test] pytest on $workers workers: every test but the serial ones"
+"${PYTEST[@]}" -n "$workers" --dist loadfile -m 'not serial' src test
+parallel=$?
+echo '[test] pytest alone: the serial tests'
+"${PYTEST[@]}" -m serial src test
+serial=$?
 set -e
-if [ "$rc" -eq 5 ]; then echo '[test] no test ran' >&2; exit 1; fi
-exit "$rc"
+if [ "$parallel" -eq 5 ] && [ "$serial" -eq 5 ]; then echo '[test] no test ran' >&2; exit 1; fi
+for rc in "$parallel" "$serial"; do
+  if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then exit "$rc"; fi
+done
+exit 0

@@ -1,5 +1,7 @@
 """Fixtures of the topic-level tests: each test gets its own ROS domain and processes."""
 
+import json
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -7,6 +9,7 @@ from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'src' / 'hylos_bringup' / 'config' / 'nodes.yaml'
+RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 
 
 @pytest.fixture
@@ -32,3 +35,28 @@ def launch(ros_domain, tmp_path):
 
     yield _launch
     stop_all(started)
+
+
+@pytest.fixture(scope='module')
+def run(tmp_path_factory):
+    """run(scenario, *options) -> summary dict of ``run_scenario scenario *options`` (the
+    installed executable, as a user runs it); each distinct call runs once per module, in a
+    results root of its own."""
+    cache = {}
+    root = tmp_path_factory.mktemp('results')
+
+    def _run(scenario, *options):
+        key = (scenario, *map(str, options))
+        if key not in cache:
+            out = root / f'run{len(cache)}'
+            result = subprocess.run(
+                [str(RUNNER), scenario, '--quiet', '--output', str(out), *map(str, options)],
+                capture_output=True, text=True, timeout=280, stdin=subprocess.DEVNULL)
+            assert result.returncode == 0, result.stderr + result.stdout
+            folders = sorted((out / Path(scenario).stem).iterdir())
+            summary = json.loads((folders[-1] / 'summary.json').read_text())
+            summary['_folder'] = str(folders[-1])
+            cache[key] = summary
+        return cache[key]
+
+    return _run

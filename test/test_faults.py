@@ -14,7 +14,8 @@ import pytest
 from hylos_bringup.scenario import reference_trajectory
 from hylos_testing.pipeline import PipelineRig, straight_scenario
 
-pytestmark = pytest.mark.closed_loop
+# Kill times are read on the bridge's clock in real time too: alone on the cores (serial).
+pytestmark = [pytest.mark.closed_loop, pytest.mark.serial]
 
 STOPPED = 0.01        # m/s: the rover stands
 MOVING = 0.03         # m/s: it drives again

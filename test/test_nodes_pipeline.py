@@ -28,7 +28,9 @@ from sensor_msgs.msg import JointState
 
 from hylos_bringup.config import config_path
 
-pytestmark = pytest.mark.topic
+# Serial: stamped on the wall clock, against the solver's sensor time-out (alone on
+# the cores, after the parallel tests).
+pytestmark = [pytest.mark.topic, pytest.mark.serial]
 
 GEOMETRY = load_default_geometry()
 R = GEOMETRY.wheel_radius

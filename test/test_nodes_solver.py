@@ -15,7 +15,9 @@ from hylos_posture.nodes.common import plane_quaternion
 from hylos_testing.harness import ProbeRig, command_arrays, spin_until
 from sensor_msgs.msg import JointState
 
-pytestmark = pytest.mark.topic
+# Serial: stamped on the wall clock, against the solver's sensor time-out (alone on
+# the cores, after the parallel tests).
+pytestmark = [pytest.mark.topic, pytest.mark.serial]
 
 GEOMETRY = load_default_geometry()
 R = GEOMETRY.wheel_radius

@@ -8,7 +8,9 @@ import pytest
 from hylos_description.geometry import load_default_geometry
 from hylos_testing.harness import ProbeRig, command_arrays, spin_until
 
-pytestmark = pytest.mark.topic
+# Serial: stamped on the wall clock, against the solver's sensor time-out (alone on
+# the cores, after the parallel tests).
+pytestmark = [pytest.mark.topic, pytest.mark.serial]
 
 GEOMETRY = load_default_geometry()
 NAMES = {'state_estimator', 'posture_controller', 'trajectory_controller',

@@ -116,6 +116,24 @@ def test_sensor_noise_adds_the_bridge_noise_and_keeps_the_scenarios_parameters()
     assert 'sim_bridge' not in base.parameters        # the base scenario is untouched
 
 
+def test_a_noise_seed_draws_other_noise_on_the_same_terrain():
+    """``noise_seed`` seeds the bridge (its sensor noise) and leaves the rough terrain to
+    ``seed``; without it both follow ``seed``."""
+    base = load_scenario('curved_path')                       # rough terrain
+    plain, other = node_parameters(base)['sim_bridge'], node_parameters(
+        base.with_overrides(noise_seed=5))['sim_bridge']
+    assert plain['seed'] == base.seed and other['seed'] == 5
+    assert other['terrain.seed'] == plain['terrain.seed']
+    document = {'seed': 2, 'noise_seed': 7, 'terrain': {'type': 'rough'}}
+    bridge = node_parameters(scenario_from_dict('n', document))['sim_bridge']
+    assert (bridge['seed'], bridge['terrain.seed']) == (7, 2)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match='noise_seed'):
+            scenario_from_dict('n', {**document, 'noise_seed': bad})
+        with pytest.raises(ValueError, match='noise_seed'):
+            base.with_overrides(noise_seed=bad)
+
+
 def test_node_parameters_reach_each_node_and_strings_are_quoted():
     params = node_parameters(load_scenario('asymmetric_rolling'))
     assert all(p['use_sim_time'] is True for p in params.values())

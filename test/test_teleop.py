@@ -27,14 +27,16 @@ from hylos_testing.pipeline import PipelineRig
 CRAB_SPEED, TURN_RATE = 0.05, 0.3
 FORWARD_SPEED = 0.05   # m/s from the start of each phase: every crab starts straight
 FORWARD_TIME, REST_TIME = 0.5, 0.5
-# s of crab and of spot turn. Each change of mode costs 0.2-0.27 s of its manoeuvre while
-# the wheels re-steer at 4 rad/s (rolling at v cos e, model.locomotion): 95 % with margin
-# takes the issue's 8 s (96.6-97.5 % in lock-step, docs/teleop.md), which on this 2-core
-# machine doubles the file's wall time; 2.5 s keep it and reach 90-93 %.
-MANOEUVRE = 2.5
+# s of crab and of spot turn per bridge mode. Each change of mode costs 0.2-0.27 s of its
+# manoeuvre while the wheels re-steer at 4 rad/s (rolling at v cos e, model.locomotion):
+# 95 % with margin takes the issue's 8 s (96.6-97.5 % in lock-step, docs/teleop.md). In
+# real time the figures are not asserted (below), so its run keeps to 2.5 s.
+MANOEUVRE = {'lockstep': 8.0, 'realtime': 2.5}
 STEADY_MARGIN = 0.2   # s
 RATES = (20.0, 1000.0)
-MODES = ('lockstep', 'realtime')
+# The real-time rig must keep wall pace (its cmd_vel waits are asserted): alone on the
+# cores (serial); the lock-step one runs beside other tests, its figures are its own.
+MODES = ('lockstep', pytest.param('realtime', marks=pytest.mark.serial))
 TELEOP_NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
 SUPPORT = Path(__file__).resolve().parent / 'support'
 
@@ -143,7 +145,7 @@ def teleop_run(tmp_path_factory):
     def _run(mode: str) -> dict:
         if mode not in cache:
             runs = drive(mode, tmp_path_factory.mktemp(f'teleop_{mode}'),
-                         [{'rate': rate, 'segments': segments(MANOEUVRE)}
+                         [{'rate': rate, 'segments': segments(MANOEUVRE[mode])}
                           for rate in RATES])
             cache[mode] = {'wait_timeouts': runs['wait_timeouts']}
             for k, rate in enumerate(RATES):
@@ -155,7 +157,7 @@ def teleop_run(tmp_path_factory):
 
 
 @pytest.mark.closed_loop
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(280)
 @pytest.mark.parametrize('mode', MODES)
 def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mode):
     runs = teleop_run(mode)
@@ -176,15 +178,17 @@ def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mod
         assert result['flips'] == 0, (rate, result)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'issue 14: each change of mode costs 0.2-0.27 s of its manoeuvre while the wheels '
-    're-steer (4 rad/s, rolling at v cos e): phases of 2.5 s reach 90-93 % in lock-step; '
-    "the issue's 8 s reach 96.6-97.5 % there but double this file's wall time; in real "
-    'time a loaded machine delays each command by up to 0.5 s of sim time (the nodes fall '
-    'behind the bridge), docs/teleop.md'))
+REALTIME_OPEN = pytest.mark.xfail(strict=True, reason=(
+    'issue 14: in real time this 2-core machine runs the pipeline behind the bridge (the '
+    'lock-step rig makes 0.45 sim s per wall s), so each command takes effect late and the '
+    "solver stops on a stale posture_rate; the run's 2.5 s phases cost 7-10 % to the "
+    're-steering alone, docs/teleop.md'))
+
+
 @pytest.mark.closed_loop
-@pytest.mark.timeout(150)
-@pytest.mark.parametrize('mode', MODES)
+@pytest.mark.timeout(280)
+@pytest.mark.parametrize('mode', [
+    'lockstep', pytest.param('realtime', marks=[pytest.mark.serial, REALTIME_OPEN])])
 @pytest.mark.parametrize('rate', RATES)
 def test_teleop_crab_and_spot_turn_reach_95_percent(teleop_run, mode, rate):
     result = teleop_run(mode)[rate]

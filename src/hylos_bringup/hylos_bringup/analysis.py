@@ -356,6 +356,7 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
         'trajectory_controller': scenario.trajectory.controller,
         'speed_mps': scenario.trajectory.speed,
         'seed': scenario.seed,
+        'noise_seed': scenario.sensor_seed,
         'duration_s': float(t[-1] - t[0]),
         'samples': int(len(t)),
         'roll_error_max_deg': roll_max, 'roll_error_rms_deg': roll_rms,

@@ -463,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--speed', type=float, help='speed along the path (m/s)')
     parser.add_argument('--duration', type=float, help='simulated duration (s)')
     parser.add_argument('--seed', type=int, help='random seed of terrain and noise')
+    parser.add_argument('--noise-seed', type=int,
+                        help='seed of the sensor noise alone (default: --seed): the same '
+                             'terrain, other draws')
     parser.add_argument('--sensor-noise', action='store_true',
                         help="a Hylos-class rover's sensor noise (config/sensor_noise.yaml) "
                              'instead of exact readings')
@@ -492,7 +495,8 @@ def main(argv=None) -> int:
             posture_control=args.posture_control, trajectory=args.trajectory,
             terrain_file=args.terrain_file, cell_size=args.cell_size,
             height_scale=args.height_scale, speed=args.speed, duration=args.duration,
-            seed=args.seed, gui=True if args.gui else None, sensor_noise=args.sensor_noise)
+            seed=args.seed, noise_seed=args.noise_seed, gui=True if args.gui else None,
+            sensor_noise=args.sensor_noise)
         live = parse_address(args.live_address) if args.live else None
         if args.transport == 'inprocess':
             if args.video or live is not None:

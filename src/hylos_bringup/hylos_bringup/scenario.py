@@ -26,8 +26,8 @@ POSTURE_MODES = ('nominal', 'slope', 'off', 'commanded')
 TRAJECTORY_MODES = ('open_loop', 'closed_loop')
 NODES = ('sim_bridge', 'state_estimator', 'posture_controller', 'trajectory_controller',
          'inverse_velocity_solver')
-_TOP_KEYS = {'description', 'duration', 'seed', 'terrain', 'start', 'trajectory', 'posture',
-             'metrics', 'parameters'}
+_TOP_KEYS = {'description', 'duration', 'seed', 'noise_seed', 'terrain', 'start',
+             'trajectory', 'posture', 'metrics', 'parameters'}
 
 
 def scenario_dir() -> Path:
@@ -101,6 +101,7 @@ class Scenario:
     description: str = ''
     duration: float = 30.0
     seed: int = 0
+    noise_seed: int | None = None      # the sensor noise's seed; None: ``seed``
     terrain: Terrain = field(default_factory=Terrain)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     trajectory: Trajectory = field(default_factory=Trajectory)
@@ -109,12 +110,19 @@ class Scenario:
     parameters: dict = field(default_factory=dict)
     gui: bool = False
 
+    @property
+    def sensor_seed(self) -> int:
+        """The seed of the bridge's sensor noise: ``noise_seed``, else ``seed``."""
+        return self.seed if self.noise_seed is None else self.noise_seed
+
     def with_overrides(self, *, posture_control=None, trajectory=None, terrain_file=None,
                        cell_size=None, height_scale=None, speed=None, duration=None,
-                       seed=None, gui=None, sensor_noise=False) -> 'Scenario':
+                       seed=None, noise_seed=None, gui=None, sensor_noise=False
+                       ) -> 'Scenario':
         """The scenario with the run_scenario command-line options applied;
         ``sensor_noise`` adds the bridge noise of config/sensor_noise.yaml
-        (:func:`sensor_noise_parameters`) over the scenario's own."""
+        (:func:`sensor_noise_parameters`) over the scenario's own; ``noise_seed`` seeds
+        that noise alone (the same terrain, other draws)."""
         terrain, traj, changes = self.terrain, self.trajectory, {}
         if sensor_noise:
             parameters = {node: dict(values) for node, values in self.parameters.items()}
@@ -136,9 +144,17 @@ class Scenario:
             changes['duration'] = positive(duration, 'duration')
         if seed is not None:
             changes['seed'] = int(seed)
+        if noise_seed is not None:
+            changes['noise_seed'] = _seed(noise_seed, 'noise_seed')
         if gui is not None:
             changes['gui'] = bool(gui)
         return replace(self, terrain=terrain, trajectory=traj, **changes)
+
+
+def _seed(value, key: str) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise ValueError(f'{key}: expected a non-negative integer, got {value!r}')
+    return value
 
 
 def _choice(value, choices, key: str) -> str:
@@ -236,12 +252,12 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
     parameters = _mapping(document.get('parameters'), 'parameters', set(NODES))
     for node, values in parameters.items():
         _mapping(values, f'parameters.{node}')
-    seed = document.get('seed', 0)
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ValueError(f'seed: expected a non-negative integer, got {seed!r}')
+    seed = _seed(document.get('seed', 0), 'seed')
+    noise_seed = document.get('noise_seed')
     return Scenario(
         name=name, description=str(document.get('description', '')).strip(),
         duration=positive(document.get('duration', 30.0), 'duration'), seed=seed,
+        noise_seed=None if noise_seed is None else _seed(noise_seed, 'noise_seed'),
         terrain=terrain, start=start, trajectory=trajectory,
         posture_mode=_choice(posture_doc.get('mode', 'nominal'), POSTURE_MODES, 'posture.mode'),
         metrics=metrics, parameters={k: dict(v) for k, v in parameters.items()})
@@ -413,8 +429,8 @@ def node_parameters(scenario: Scenario) -> dict[str, dict]:
     # run_scenario's recorder and its tip-over watch, created once the recorder has heard
     # every sensor topic, subscribe to ground_truth/odom: t_0 is held until both listen.
     bridge.update({'mode': 'lockstep', 'startup_observers': 2,
-                   'terrain.type': scenario.terrain.kind, 'seed': scenario.seed,
-                   'gui': scenario.gui,
+                   'terrain.type': scenario.terrain.kind,
+                   'seed': scenario.sensor_seed, 'gui': scenario.gui,
                    'start.x': scenario.start[0], 'start.y': scenario.start[1],
                    'start.yaw': scenario.start[2]})
     for key, value in terrain_parameters(scenario.terrain, scenario.seed).items():

@@ -17,7 +17,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
-pytestmark = pytest.mark.topic
+# Serial: the real-time bridge is paced against the wall clock (alone on the cores,
+# after the parallel tests).
+pytestmark = [pytest.mark.topic, pytest.mark.serial]
 NANO = 1_000_000_000
 PERIOD = NANO // 100
 HARDWARE = {'joint_states': JointState, 'imu': Imu, 'ground_truth/odom': Odometry,
