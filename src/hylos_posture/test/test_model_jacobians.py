@@ -120,13 +120,13 @@ def test_contact_force_components_are_the_forces_in_the_contact_frames(seed):
     c = random_configuration(GEOMETRY, rng)
     forces = rng.uniform(-100.0, 100.0, (4, 3))
     frames = leg_kinematics(GEOMETRY, c).contact_frames
-    along, lateral = contact_force_components(GEOMETRY, c, forces)
+    along, lateral = contact_force_components(c, forces)
     np.testing.assert_allclose(along, np.einsum('ij,ij->i', forces, frames[:, :, 0]),
                                rtol=0, atol=1e-12)
     np.testing.assert_allclose(lateral, np.einsum('ij,ij->i', forces, frames[:, :, 1]),
                                rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match='shape'):
-        contact_force_components(GEOMETRY, c, forces[:3])
+        contact_force_components(c, forces[:3])
 
 
 @pytest.mark.parametrize('seed', SEEDS)

@@ -164,12 +164,13 @@ def leg_kinematics(geometry, configuration: Configuration, exact: bool = True
         leg_jacobians=np.array(jacobians), exact=exact)
 
 
-def contact_force_components(geometry, configuration: Configuration, forces
+def contact_force_components(configuration: Configuration, forces
                              ) -> tuple[np.ndarray, np.ndarray]:
     """(f . t_i, f . l_i) (4,) each: the forces (4,3) in base_link along each wheel's
     rolling and lateral directions, t_i = y_i x n_i / |y_i x n_i| and l_i = n_i x t_i (the
-    contact frame of :func:`leg_kinematics`), without the rest of its evaluation: the
-    solver's traction share needs only these, every cycle."""
+    contact frame of :func:`leg_kinematics`; the wheel axis y_i depends on the angles
+    alone), without the rest of its evaluation: the solver's traction share needs only
+    these, every cycle."""
     forces = np.asarray(forces, dtype=float)
     if forces.shape != (4, 3):
         raise ValueError(f'forces must have shape (4, 3), got {forces.shape}')

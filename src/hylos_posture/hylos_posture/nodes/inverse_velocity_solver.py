@@ -268,8 +268,7 @@ class InverseVelocitySolverCore:
             if traction:
                 # f_t, f_l along each wheel's t_i (omega drives it) and l_i (the steering
                 # leans the heading towards it), DESIGN.md sec. 3.
-                along, lateral = contact_force_components(self.geometry, configuration,
-                                                          contact_forces)
+                along, lateral = contact_force_components(configuration, contact_forces)
                 # The traction along each wheel's direction of travel: a wheel on a
                 # reversed root (spot turn, crab at -pi/2) pushes along -t_i, and shared
                 # in its own t_i the reversed wheels' pushes cancel the others' in
