@@ -6,6 +6,8 @@ the ground, applies joint commands within the limits of hylos.yaml, steps the ph
 and returns a :class:`Readings` of every sensor (docs/design.md: Conventions, Topic contract).
 """
 
+import contextlib
+import ctypes
 import functools
 import math
 import os
@@ -119,6 +121,26 @@ class Readings:
         return rpy_from_quaternion(self.orientation)
 
 
+@contextlib.contextmanager
+def _c_stdout_to_devnull():
+    """PyBullet's C code prints ``argv[0]=`` on every DIRECT connection, to the process's
+    standard output: in a campaign's progress bar or a scenario's table one line per
+    world. Its file descriptor points to /dev/null meanwhile, C's buffer flushed before it
+    points back."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, 'wb') as null:
+            os.dup2(null.fileno(), 1)
+        try:
+            yield
+        finally:
+            ctypes.CDLL(None).fflush(None)
+            os.dup2(saved, 1)
+    finally:
+        os.close(saved)
+
+
 def nominal_wheel_centres(geometry: Geometry, alpha=None, beta=None) -> np.ndarray:
     """Wheel centres r_i in base_link (eq. 20), (4, 3); nominal posture by default."""
     alpha = geometry.alpha_nominal if alpha is None else np.asarray(alpha, dtype=float)
@@ -199,7 +221,10 @@ class HylosWorld:
                 and not os.environ.get('DISPLAY'):
             # PyBullet would exit the whole process on a failed GUI connection.
             raise ValueError('gui requested but no display (DISPLAY is not set)')
-        self.client = client or BulletClient(pybullet.GUI if gui else pybullet.DIRECT)
+        if client is None and not gui:
+            with _c_stdout_to_devnull():
+                client = BulletClient(pybullet.DIRECT)
+        self.client = client or BulletClient(pybullet.GUI)
         c = self.client
         # The calls made at every physics step, bound once: BulletClient builds a new
         # functools.partial on every attribute access.

@@ -299,3 +299,13 @@ def test_friction_never_exceeds_the_coulomb_limit_while_the_legs_move(flat_world
             if point[9] > 1.0:
                 worst = max(worst, math.hypot(point[10], point[12]) / point[9])
     assert 0.5 < worst <= flat_world.friction.lateral * (1.0 + 1e-6)
+
+
+def test_a_world_prints_nothing_on_standard_output(capfd):
+    """PyBullet's ``argv[0]=`` on connecting stays off stdout (one line per world in a
+    campaign's progress otherwise); what the process prints after it still arrives."""
+    capfd.readouterr()
+    world = HylosWorld(GEOMETRY)
+    world.close()
+    print('after the world')
+    assert capfd.readouterr().out == 'after the world\n'
