@@ -6,7 +6,8 @@
 # HYLOS_TEST_WORKERS workers (default 2, pytest-xdist; one test file per worker at a
 # time, so a file's module fixtures run once), then the `serial` ones (timing-sensitive:
 # real-time rigs, kill times) alone on the machine. Arguments go to one plain pytest run
-# over src and test instead (`bash scripts/test.sh -m 'not closed_loop'`).
+# instead, over the files they name, or over src and test when they name none
+# (`bash scripts/test.sh -m 'not closed_loop'`, `bash scripts/test.sh test/test_docs.py`).
 set -eo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$HYLOS_ROOT"
@@ -15,8 +16,13 @@ ruff check .
 PYTEST=(python -m pytest -p no:cacheprovider --import-mode=importlib)
 set +e
 if [ "$#" -gt 0 ]; then
+  named=0
+  for arg in "$@"; do
+    if [ -e "${arg%%::*}" ]; then named=1; fi
+  done
+  if [ "$named" -eq 0 ]; then set -- "$@" src test; fi
   echo '[test] pytest'
-  "${PYTEST[@]}" "$@" src test
+  "${PYTEST[@]}" "$@"
   rc=$?
   if [ "$rc" -eq 5 ]; then echo '[test] no test ran' >&2; exit 1; fi
   exit "$rc"
