@@ -115,6 +115,19 @@ class LegKinematics:
         return self.contact_frames[:, :, 1]
 
 
+def _rolling_and_lateral(yx: float, yy: float, yz: float, nx: float, ny: float,
+                         nz: float) -> tuple[tuple, tuple] | None:
+    """(t, l) of the contact frame for the wheel axis y and the contact normal n, as float
+    triples: t = y x n / |y x n| (the rolling direction), l = n x t; None when y is
+    parallel to n (the wheel lies flat)."""
+    tx, ty, tz = yy * nz - yz * ny, yz * nx - yx * nz, yx * ny - yy * nx
+    size = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if size < PARALLEL_TOLERANCE:
+        return None
+    tx, ty, tz = tx / size, ty / size, tz / size
+    return (tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx)
+
+
 def leg_kinematics(geometry, configuration: Configuration, exact: bool = True
                    ) -> LegKinematics:
     """Evaluate r_i, a_i, y_i, p_i, R_i and J_theta^i once for a configuration.
@@ -135,12 +148,11 @@ def leg_kinematics(geometry, configuration: Configuration, exact: bool = True
         jza, jxa = jzb + l1 * math.cos(a), jxb - l1 * math.sin(a)
         rx, ry, rz = hx + jza, hy, hz - jxa
         yx, yy, yz = sg * sab, math.cos(g), -sg * cab
-        tx, ty, tz = yy * nz - yz * ny, yz * nx - yx * nz, yx * ny - yy * nx
-        size = math.sqrt(tx * tx + ty * ty + tz * tz)
-        if size < PARALLEL_TOLERANCE:
+        frame = _rolling_and_lateral(yx, yy, yz, nx, ny, nz)
+        if frame is None:
             flat.append(leg)
             continue
-        tx, ty, tz = tx / size, ty / size, tz / size
+        (tx, ty, tz), (lx, ly, lz) = frame
         if exact:
             along = nx * yx + ny * yy + nz * yz
             mx, my, mz = nx - along * yx, ny - along * yy, nz - along * yz
@@ -148,7 +160,6 @@ def leg_kinematics(geometry, configuration: Configuration, exact: bool = True
             mx, my, mz = mx / size, my / size, mz / size
         else:
             mx, my, mz = nx, ny, nz
-        lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
         centres.append((rx, ry, rz))
         steering.append((-cab, 0.0, -sab))
         axes.append((yx, yy, yz))
@@ -180,14 +191,11 @@ def contact_force_components(configuration: Configuration, forces
             c.alpha.tolist(), c.beta.tolist(), c.gamma.tolist(), c.normals.tolist(),
             forces.tolist(), strict=True)):
         sab, cab, sg = math.sin(a + b), math.cos(a + b), math.sin(g)
-        yx, yy, yz = sg * sab, math.cos(g), -sg * cab
-        tx, ty, tz = yy * nz - yz * ny, yz * nx - yx * nz, yx * ny - yy * nx
-        size = math.sqrt(tx * tx + ty * ty + tz * tz)
-        if size < PARALLEL_TOLERANCE:
+        frame = _rolling_and_lateral(sg * sab, math.cos(g), -sg * cab, nx, ny, nz)
+        if frame is None:
             flat.append(leg)
             continue
-        tx, ty, tz = tx / size, ty / size, tz / size
-        lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        (tx, ty, tz), (lx, ly, lz) = frame
         along.append(fx * tx + fy * ty + fz * tz)
         lateral.append(fx * lx + fy * ly + fz * lz)
     if flat:
