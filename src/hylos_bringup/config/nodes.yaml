@@ -19,10 +19,19 @@ state_estimator:
     publish_tf: true                  # odom -> base_link on /tf (REP-105)
 posture_controller:
   ros__parameters:
-    mode: nominal                     # nominal | slope | commanded | off
+    mode: nominal                     # nominal | slope | stability | commanded | off
     gains: [10.0, 10.0, 3.0, 2.0, 2.0, 2.0, 2.0]  # K_pi (1/s): roll pitch z_g e_fl..e_rr
     rate_limits: [0.6, 0.6, 0.1, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
     slope_threshold: 0.005            # rad of slope-angle change before pi_s is recomputed
+    # stability mode (docs/posture.md): lowest z_g (m), roll/pitch range about the plane
+    # (rad), joint-limit margin (rad), mu, ground-normal change before a new search, its
+    # low-pass time constant (s)
+    stability_min_clearance: 0.2
+    stability_max_tilt: 0.5
+    stability_joint_margin: 0.1
+    friction_coefficient: 0.8
+    stability_threshold: 0.01
+    stability_time_constant: 1.0
     # z_g (m) and half_wheelbase (m, e_n / 2) of the nominal and slope postures: 0 (the
     # default) takes those of the nominal legs of hylos.yaml (0.26, 0.31).
 trajectory_controller:

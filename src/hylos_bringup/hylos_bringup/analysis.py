@@ -368,6 +368,11 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
     }
     if stability is not None:
         summary['stability_margin_min_deg'] = float(np.degrees(np.nanmin(stability)))
+        # With the whole stance on the ground, once settled: what a posture keeps (a wheel
+        # in the air leaves the centre of mass near the diagonal of the other three).
+        stance = window & contact.all(axis=1) & np.isfinite(stability)
+        summary['stance_margin_min_deg'] = float(np.degrees(np.min(stability[stance]))) \
+            if np.any(stance) else math.nan
         summary.update(metrics.margin_recovery(t, stability, contact.all(axis=1),
                                                math.radians(RECOVERY_MARGIN_DEG)))
     summary.update(metrics.load_spread(loads))
@@ -409,7 +414,7 @@ def _windows(summary: dict, start: float, end: float, from_settle: list, path_st
     whole = [start, end]
     groups = {
         'from_settle_time': (from_settle, ('roll_error_', 'pitch_error_', 'mean_loads_n',
-                                           'load_', 'lift_off_')),
+                                           'load_', 'lift_off_', 'stance_margin_')),
         'whole_run': (whole, ('roll_abs_', 'pitch_abs_', 'tipped_over', 'stability_margin_',
                               'margin_recovery_', 'contact_returns', 'wheel_slip_')),
         'from_trajectory_start': ([max(start, min(path_start, end)), end],

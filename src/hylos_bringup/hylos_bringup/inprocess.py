@@ -123,13 +123,7 @@ class Pipeline:
         self.use_forces = bool(p['use_contact_forces'])
         p = values['posture_controller']
         self.posture = PostureControllerCore(geometry)
-        self.posture.mode = p['mode']
-        self.posture.gains = np.array(p['gains'], dtype=float)
-        self.posture.rate_limits = np.array(p['rate_limits'], dtype=float)
-        # 0 takes the nominal legs' value (the core's default), as the node does.
-        self.posture.z_g = float(p['z_g']) or self.posture.z_g
-        self.posture.half_wheelbase = float(p['half_wheelbase']) or self.posture.half_wheelbase
-        self.posture.slope_threshold = float(p['slope_threshold'])
+        self.posture.configure(p)
         p = values['trajectory_controller']
         self.trajectory = TrajectoryControllerCore()
         self.trajectory.mode = p['mode']
@@ -157,7 +151,7 @@ class Pipeline:
         posture = np.asarray(estimate.posture, dtype=float)
         normal = _plane_on_the_wire(estimate.plane_normal)
         try:
-            target, rate = self.posture.command(posture, normal, None)
+            target, rate = self.posture.command(posture, normal, None, stamp)
         except ValueError:
             target, rate = posture, np.zeros(7)
         if not (np.isfinite(target).all() and np.isfinite(rate).all()):

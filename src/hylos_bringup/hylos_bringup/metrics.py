@@ -138,7 +138,9 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
 
 def lift_off(t: np.ndarray, force_norms: np.ndarray, threshold: float, window: int = 1
              ) -> dict:
-    """Per wheel, the longest time its contact force stayed below ``threshold`` N.
+    """Per wheel, the longest time its contact force stayed below ``threshold`` N, and the
+    time all four wheels spent there in sum (``lift_off_total_s``: how fast a posture gets
+    its wheels back, over every contact loss rather than the worst).
 
     The force is averaged over ``window`` samples first (see :func:`moving_average`); a
     run of k lifted averages is a run of k + window - 1 force-free samples, which is what
@@ -146,12 +148,14 @@ def lift_off(t: np.ndarray, force_norms: np.ndarray, threshold: float, window: i
     """
     smoothed = moving_average(force_norms, window)
     period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    lifted = smoothed < threshold
     longest = []
     for i in range(4):
-        run = longest_run(t, smoothed[:, i] < threshold)
+        run = longest_run(t, lifted[:, i])
         longest.append(run + (window - 1) * period if run > 0.0 else 0.0)
     return {'lift_off_longest_s': [float(v) for v in longest],
-            'lift_off_max_s': float(max(longest))}
+            'lift_off_max_s': float(max(longest)),
+            'lift_off_total_s': float(np.count_nonzero(lifted) * period)}
 
 
 def tipped_over(roll: np.ndarray, pitch: np.ndarray, tip_angle: float) -> bool:

@@ -451,9 +451,9 @@ def build_parser() -> argparse.ArgumentParser:
                     'and an MCAP bag.',
         epilog='scenarios: ' + ', '.join(available_scenarios()))
     parser.add_argument('scenario', help='scenario name (config/scenarios) or YAML file')
-    parser.add_argument('--posture-control', choices=('nominal', 'slope', 'off'),
-                        help='posture mode: nominal posture, slope-adaptive, or off '
-                             '(pure rolling)')
+    parser.add_argument('--posture-control', choices=('nominal', 'slope', 'stability', 'off'),
+                        help='posture mode: nominal posture, slope-adaptive, largest '
+                             'stability margin, or off (pure rolling)')
     parser.add_argument('--trajectory', choices=('open_loop', 'closed_loop'),
                         help='trajectory controller mode')
     parser.add_argument('--terrain-file', help='heightmap: .npy in metres or 16-bit PNG')

@@ -22,7 +22,7 @@ TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'step', 'pothole', 'heightma
             'family')
 SHAPES = ('straight', 's_curve', 'segments', 'none')
 SEGMENT_KEYS = ('vx', 'vy', 'yaw_rate', 'duration')
-POSTURE_MODES = ('nominal', 'slope', 'off', 'commanded')
+POSTURE_MODES = ('nominal', 'slope', 'stability', 'off', 'commanded')
 TRAJECTORY_MODES = ('open_loop', 'closed_loop')
 NODES = ('sim_bridge', 'state_estimator', 'posture_controller', 'trajectory_controller',
          'inverse_velocity_solver')

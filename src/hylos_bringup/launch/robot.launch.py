@@ -4,7 +4,7 @@ Starts the four control nodes only, each with its section of nodes.yaml; the rob
 driver serves the hardware topics of docs/design.md, "Topic contract" (joint_states, imu,
 contact_forces/*, joint_commands); robot_state_publisher, where installed, turns
 robot_description and joint_states into the link tree on /tf. Arguments: ``namespace``,
-``use_sim_time`` (false on hardware), ``posture_mode`` (nominal, slope, commanded, off),
+``use_sim_time`` (false on hardware), ``posture_mode`` (nominal, slope, stability, commanded, off),
 ``trajectory_mode`` (open_loop, closed_loop), ``params_file`` (defaults to the installed
 nodes.yaml). With ``use_sim_time`` under a namespace, the clock is ``<namespace>/clock``
 like every other topic, so each node has rclpy's absolute ``/clock`` remapped to the
@@ -52,7 +52,7 @@ def generate_launch_description():
                               description='follow <namespace>/clock instead of the system '
                               'clock'),
         DeclareLaunchArgument('posture_mode', default_value='nominal',
-                              description='nominal, slope, commanded or off'),
+                              description='nominal, slope, stability, commanded or off'),
         DeclareLaunchArgument('trajectory_mode', default_value='closed_loop',
                               description='open_loop (the paper) or closed_loop'),
         DeclareLaunchArgument('params_file', default_value='',

@@ -6,10 +6,11 @@ posture_controller:
     default_value: nominal
     description: >-
       desired posture: nominal (pi_n), slope (pi_s from the contact plane: zero roll, equal
-      vertical loads), commanded (the latest posture_setpoint; holds until one arrives),
-      off (zero rates: pure rolling)
+      vertical loads), stability (the largest force-angle margin on the contact plane
+      within the stability_* bounds), commanded (the latest posture_setpoint; holds until
+      one arrives), off (zero rates: pure rolling)
     validation:
-      one_of<>: [[nominal, slope, commanded, 'off']]
+      one_of<>: [[nominal, slope, stability, commanded, 'off']]
   gains:
     # Roll and pitch at 10/s, measured on `asymmetric`: 2/s left 1.6 deg of lag error on
     # the ramps, 10/s 0.4 deg (at 0.25 m/s 5.7 deg and 1.1 deg); K dt = 0.1 at 100 Hz
@@ -51,3 +52,51 @@ posture_controller:
       several ms)
     validation:
       bounds<>: [0.0, 0.1]
+  stability_min_clearance:
+    type: double
+    default_value: 0.20
+    description: >-
+      stability mode: the lowest z_g (m) it may choose; the platform (0.06 m high) keeps
+      0.17 m above the contact plane (rough ground of the campaigns reaches 0.04 m)
+    validation:
+      bounds<>: [0.05, 1.0]
+  stability_max_tilt:
+    type: double
+    default_value: 0.5
+    description: >-
+      stability mode: roll and pitch range (rad) searched about the platform parallel to
+      the contact plane (0.5: beyond level on a 25 deg cross slope)
+    validation:
+      bounds<>: [0.0, 1.0]
+  stability_joint_margin:
+    type: double
+    default_value: 0.1
+    description: >-
+      stability mode: distance (rad) its legs keep from every joint limit, room for the
+      contact-force correction
+    validation:
+      bounds<>: [0.0, 0.5]
+  friction_coefficient:
+    type: double
+    default_value: 0.8
+    description: >-
+      stability mode: mu, the largest |tangential| / normal static contact force a wheel
+      may need (the simulator's ground: 1.0)
+    validation:
+      bounds<>: [0.05, 2.0]
+  stability_threshold:
+    type: double
+    default_value: 0.01
+    description: >-
+      change of the world ground normal (components) that triggers a new stability posture
+      (its grid search costs 7 ms warm-started, 25 ms cold)
+    validation:
+      bounds<>: [0.0, 0.2]
+  stability_time_constant:
+    type: double
+    default_value: 1.0
+    description: >-
+      stability mode: low-pass time constant (s) of the ground normal it plans on: the
+      slope of the ground, not the contact plane's tilt while a wheel crosses an edge
+    validation:
+      bounds<>: [0.0, 30.0]

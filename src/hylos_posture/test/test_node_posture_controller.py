@@ -6,9 +6,15 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from hylos_common.messages import QOS, set_stamp, stamp_ns
 from hylos_description.geometry import POSTURE_NAMES, load_default_geometry
+from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.posture import direct_kinematics, slope_angles, slope_posture
+from hylos_posture.model.stability_posture import stability_posture
 from hylos_posture.nodes.common import plane_quaternion
-from hylos_posture.nodes.posture_controller import PostureController, PostureControllerCore
+from hylos_posture.nodes.posture_controller import (
+    SPEC,
+    PostureController,
+    PostureControllerCore,
+)
 from hylos_testing.harness import spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -16,6 +22,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 GEOMETRY = load_default_geometry()
+SPEC_DEFAULTS = SPEC.defaults()
 UP = np.array([0.0, 0.0, 1.0])
 # The untuned gains and limits these tests were written with (the spec's defaults are the
 # tuned ones of docs/parameters.md).
@@ -48,6 +55,31 @@ def test_slope_mode_asks_for_pi_s_on_a_tilted_plane():
     # Within the hysteresis the same pi_s is reused; beyond it, recomputed.
     again, _ = core.command(estimate.posture, estimate.plane_normal)
     assert again is not None and np.array_equal(again, target)
+
+
+def test_stability_mode_asks_for_the_stability_posture_of_the_filtered_ground():
+    core = PostureControllerCore(GEOMETRY, **PAPER_GAINS)
+    core.mode = 'stability'
+    cross = rotation_matrix(0.3, 0.0) @ UP          # the world ground: a 17 deg cross slope
+    expected = stability_posture(GEOMETRY, cross, core.nominal, core.stability_bounds)
+    # Parallel to that ground, at rest: the stamp-less call plans on the plane as it is.
+    posture = core.nominal + np.array([0.3, 0, 0, 0, 0, 0, 0])
+    target, rate = core.command(posture, UP)
+    np.testing.assert_allclose(target, expected.posture, atol=1e-12)
+    assert target[0] < 0.0 and rate[0] < 0.0     # past level, towards the uphill side
+    # Stamped: a level plane seen for 0.1 s after the slope moves the ground it plans on by
+    # 0.1 / (1 + 0.1) of the way (time constant 1 s), not all the way.
+    core.restart_time()
+    core.command(posture, UP, stamp=1_000_000_000)
+    core.command(core.nominal, UP, stamp=1_100_000_000)
+    seen = core._ground[1]
+    blend = 0.1 / 1.1
+    mixed = cross + blend * (UP - cross)
+    np.testing.assert_allclose(seen, mixed / np.linalg.norm(mixed), atol=1e-12)
+    # No posture in a friction cone narrower than the slope: pi_n.
+    core.configure({**SPEC_DEFAULTS, 'mode': 'stability', 'friction_coefficient': 0.1})
+    target, _ = core.command(posture, UP)
+    np.testing.assert_allclose(target, core.reachable(core.nominal, cross), atol=1e-12)
 
 
 def test_off_mode_rates_are_zero_and_commanded_mode_waits_for_a_setpoint():

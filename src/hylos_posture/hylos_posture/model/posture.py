@@ -433,11 +433,24 @@ def printed_slope_posture(geometry, eta_s: float, theta_s: float, z_g=None, e_n=
     return np.concatenate(([0.0, -psi, z_g], half - shrink))
 
 
-def legs_within_limits(geometry, postures, ground_normal=None) -> np.ndarray:
-    """:func:`leg_angles_for_posture` ``.within_limits`` (upright wheels, gamma = 0) of each
-    row of ``postures`` (k, 7), in one numpy pass: the search of :func:`reachable_posture`
-    costs a few calls instead of thirty. With gamma = 0 the wheel axis is y_p, so the rim
-    direction m_i is n projected on the x-z plane and m_i . n = |(n_x, n_z)|."""
+@dataclass(frozen=True, eq=False)
+class UprightLegs:
+    """:func:`upright_legs` of k postures: alpha, beta (k,4); normals (k,3), the ground
+    normal in each posture's base_link; within (k,): reachable, upright and inside the
+    joint limits (less ``joint_margin``)."""
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    normals: np.ndarray
+    within: np.ndarray
+
+
+def upright_legs(geometry, postures, ground_normal=None, joint_margin: float = 0.0
+                 ) -> UprightLegs:
+    """:func:`leg_angles_for_posture` with upright wheels (gamma = 0) for each row of
+    ``postures`` (k, 7), in one numpy pass. With gamma = 0 the wheel axis is y_p, so the
+    rim direction m_i is n projected on the x-z plane and m_i . n = |(n_x, n_z)|.
+    ``joint_margin`` (rad) narrows every joint range on both sides for ``within``."""
     postures = np.asarray(postures, dtype=float).reshape(-1, 7)
     wx, wy, wz = Z_0 if ground_normal is None else validate_normals(ground_normal)[0]
     cr, sr = np.cos(postures[:, 0]), np.sin(postures[:, 0])
@@ -449,17 +462,27 @@ def legs_within_limits(geometry, postures, ground_normal=None) -> np.ndarray:
     l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
     hips, e = geometry.hips, postures[:, 3:]
     upright = np.abs(nz) >= 1e-9
-    nz = np.where(upright, nz, 1.0)
+    nz_safe = np.where(upright, nz, 1.0)
     dz = ((-postures[:, 2:3] - nx[:, None] * e - ny[:, None] * hips[:, 1]
-           + radius * np.hypot(nx, nz)[:, None]) / nz[:, None])
+           + radius * np.hypot(nx, nz_safe)[:, None]) / nz_safe[:, None])
     dx = e - hips[:, 0]
     cos_beta = (dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     beta = np.sign(geometry.beta_nominal) * np.arccos(np.clip(cos_beta, -1.0, 1.0))
     alpha = np.arctan2(dz, dx) - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
     alpha += 2.0 * np.pi * np.round((geometry.alpha_nominal - alpha) / (2.0 * np.pi))
-    return upright & np.all((np.abs(cos_beta) <= 1.0) & (alpha >= geometry.alpha_min)
-                            & (alpha <= geometry.alpha_max) & (beta >= geometry.beta_min)
-                            & (beta <= geometry.beta_max), axis=1)
+    m = joint_margin
+    within = upright & np.all(
+        (np.abs(cos_beta) <= 1.0) & (alpha >= geometry.alpha_min + m)
+        & (alpha <= geometry.alpha_max - m) & (beta >= geometry.beta_min + m)
+        & (beta <= geometry.beta_max - m), axis=1)
+    return UprightLegs(alpha, beta, np.column_stack((nx, ny, nz)), within)
+
+
+def legs_within_limits(geometry, postures, ground_normal=None) -> np.ndarray:
+    """:func:`leg_angles_for_posture` ``.within_limits`` (upright wheels, gamma = 0) of each
+    row of ``postures`` (k, 7) (:func:`upright_legs`): the search of
+    :func:`reachable_posture` costs a few calls instead of thirty."""
+    return upright_legs(geometry, postures, ground_normal).within
 
 
 def reachable_posture(geometry, posture, ground_normal=None, *, levels: int = 3,

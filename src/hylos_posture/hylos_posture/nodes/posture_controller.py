@@ -3,10 +3,12 @@
 On each ``posture`` stamped t_k, joined with the ``contact_plane`` of t_k (the slope of
 pi_s and the ground that bounds what the legs reach), it publishes ``posture_rate``
 stamped t_k: velocity = pi_dot command, position = the (reachable) pi_d it aims at.
-Modes: ``nominal`` (pi_n, sec. 4.2), ``slope`` (pi_s, sec. 4.3), ``commanded`` (the
-latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
+Modes: ``nominal`` (pi_n, sec. 4.2), ``slope`` (pi_s, sec. 4.3), ``stability`` (the
+largest force-angle margin on the contact plane, model.stability_posture), ``commanded``
+(the latest ``posture_setpoint``), ``off`` (pure rolling: legs held).
 """
 
+import math
 import sys
 
 import numpy as np
@@ -35,6 +37,7 @@ from hylos_posture.model.posture import (
     slope_angles,
     slope_posture,
 )
+from hylos_posture.model.stability_posture import StabilityBounds, stability_posture
 from hylos_posture.nodes.common import StampWindow, store_contact_plane
 
 SPEC = load_spec('hylos_posture', 'posture_controller')
@@ -47,7 +50,13 @@ class PostureControllerCore:
 
     pi_s costs several milliseconds (a secant search with the legs re-solved), so it is
     recomputed only when the slope angles move by more than ``slope_threshold`` rad;
-    between updates pi_d is the exact pi_s of slope angles at most that far off.
+    between updates pi_d is the exact pi_s of slope angles at most that far off. The
+    stability posture (a grid search, 25 ms cold, 7 ms warm-started) likewise, when the
+    world ground normal moves by more than ``stability_threshold``; that normal is
+    low-passed with ``stability_time_constant`` first (stamped calls), so that the
+    posture follows the slope of the ground, not the tilt of the contact plane while one
+    wheel crosses an edge (leaning into that transient rolled the platform by 11 deg on
+    ``step_down``, against 7 deg with the nominal posture).
     """
 
     def __init__(self, geometry: Geometry, gains=SPEC['gains'].default,
@@ -59,9 +68,55 @@ class PostureControllerCore:
         nominal = np.asarray(nominal_posture(geometry), dtype=float)
         self.z_g = float(nominal[2])
         self.half_wheelbase = float(np.mean(np.abs(nominal[3:])))
+        self._nominal_shape = (self.z_g, self.half_wheelbase)
         self.slope_threshold = SPEC['slope_threshold'].default
+        self.stability_bounds = StabilityBounds(
+            SPEC['stability_min_clearance'].default, SPEC['stability_max_tilt'].default,
+            joint_margin=SPEC['stability_joint_margin'].default,
+            friction=SPEC['friction_coefficient'].default)
+        self.stability_threshold = SPEC['stability_threshold'].default
+        self.stability_time_constant = SPEC['stability_time_constant'].default
         self._slope_cache = None
+        self._stability_cache = None
         self._reachable_cache = None
+        self._ground = None        # (stamp ns, low-passed world ground normal (3,))
+
+    def configure(self, values: dict) -> None:
+        """Take the node's parameters (posture_controller.yaml names); z_g and
+        half_wheelbase 0 (their default) take those of the nominal legs of the geometry."""
+        self.mode = values['mode']
+        self.gains = np.array(values['gains'], dtype=float)
+        self.rate_limits = np.array(values['rate_limits'], dtype=float)
+        self.z_g = float(values['z_g']) or self._nominal_shape[0]
+        self.half_wheelbase = float(values['half_wheelbase']) or self._nominal_shape[1]
+        self.slope_threshold = float(values['slope_threshold'])
+        self.stability_bounds = StabilityBounds(
+            float(values['stability_min_clearance']), float(values['stability_max_tilt']),
+            joint_margin=float(values['stability_joint_margin']),
+            friction=float(values['friction_coefficient']))
+        self.stability_threshold = float(values['stability_threshold'])
+        self.stability_time_constant = float(values['stability_time_constant'])
+
+    def restart_time(self) -> None:
+        """Forget the ground filter's history (the clock jumped back)."""
+        self._ground = None
+
+    def filtered_ground(self, ground: np.ndarray, stamp: int | None) -> np.ndarray:
+        """The world ground normal low-passed (first order, stability_time_constant s,
+        renormalised) over the stamps; unfiltered without a stamp or after a gap of more
+        than 10 time constants."""
+        previous = self._ground
+        if stamp is None or previous is None or not 0 < stamp - previous[0] <= \
+                10e9 * self.stability_time_constant:
+            filtered = ground
+        else:
+            dt = (stamp - previous[0]) * 1e-9
+            blend = dt / (self.stability_time_constant + dt)
+            filtered = previous[1] + blend * (ground - previous[1])
+            filtered = filtered / math.sqrt(float(filtered @ filtered))
+        if stamp is not None:
+            self._ground = (stamp, filtered)
+        return filtered
 
     @property
     def nominal(self) -> np.ndarray:
@@ -83,21 +138,44 @@ class PostureControllerCore:
         self._slope_cache = (key, eta, theta, target)
         return target
 
+    def stability(self, ground: np.ndarray) -> np.ndarray:
+        """The stability posture (model.stability_posture) on the plane of world normal
+        ``ground``, warm-started from the last one and kept while the normal moves by less
+        than ``stability_threshold``; pi_n where no posture meets the constraints."""
+        key = (self.z_g, self.half_wheelbase, self.stability_bounds)
+        tilt = ground.tolist()
+        cache = self._stability_cache
+        if cache is not None and cache[0] == key and max(
+                abs(a - b) for a, b in zip(cache[1], tilt, strict=True)
+        ) <= self.stability_threshold:
+            return cache[2]
+        start = cache[3] if cache is not None and cache[0] == key else None
+        try:
+            found = stability_posture(self.geometry, ground, self.nominal,
+                                      self.stability_bounds, start)
+            target, start = found.posture, found.coordinates
+        except ValueError:
+            target, start = self.nominal, None
+        self._stability_cache = (key, tilt, target, start)
+        return target
+
     def desired(self, posture: np.ndarray, plane_normal: np.ndarray,
-                setpoint: np.ndarray | None = None) -> np.ndarray:
+                setpoint: np.ndarray | None = None, stamp: int | None = None) -> np.ndarray:
         """pi_d of the current mode, clipped to what the legs reach on the current contact
         plane; pi itself (no motion) in ``off`` mode or in ``commanded`` mode before any
-        setpoint."""
+        setpoint. ``stamp`` (ns) times the stability mode's ground filter."""
+        ground = rotation_matrix(posture[0], posture[1]) @ plane_normal
         if self.mode == 'nominal':
             target = self.nominal
         elif self.mode == 'slope':
             target = self.slope(*slope_angles(plane_normal, posture[0], posture[1]))
+        elif self.mode == 'stability':
+            target = self.stability(self.filtered_ground(ground, stamp))
         elif self.mode == 'commanded' and setpoint is not None:
             target = setpoint
         else:
             return np.array(posture, dtype=float)
-        return self.reachable(np.asarray(target, dtype=float),
-                              rotation_matrix(posture[0], posture[1]) @ plane_normal)
+        return self.reachable(np.asarray(target, dtype=float), ground)
 
     def reachable(self, target: np.ndarray, ground: np.ndarray) -> np.ndarray:
         """model.reachable_posture on the ground of world normal ``ground``, reused while
@@ -113,11 +191,12 @@ class PostureControllerCore:
         return cache[2]
 
     def command(self, posture: np.ndarray, plane_normal: np.ndarray,
-                setpoint: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                setpoint: np.ndarray | None = None, stamp: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
         """(pi_d, pi_dot): pi_dot = K (pi_d - pi) clipped per coordinate; 0 when off."""
         if self.mode == 'off':
             return np.array(posture, dtype=float), np.zeros(7)
-        target = self.desired(posture, plane_normal, setpoint)
+        target = self.desired(posture, plane_normal, setpoint, stamp)
         rate = np.asarray(posture_rate(target, posture, self.gains, self.rate_limits), float)
         return target, rate
 
@@ -130,9 +209,6 @@ class PostureController(SuiteNode):
         self.geometry = declare_geometry(self)
         self.diagnostics = Diagnostics(self)
         self.core = PostureControllerCore(self.geometry)
-        # z_g, half_wheelbase = 0 (their spec default): those of the nominal legs, whatever
-        # geometry hylos.yaml gives.
-        self._nominal_shape = (self.core.z_g, self.core.half_wheelbase)
         self.params = ParameterTable(self, SPEC, self._apply_parameters)
         self.params.start()
 
@@ -152,16 +228,11 @@ class PostureController(SuiteNode):
         self.diagnostics.values['processed'] = 0
 
     def _apply_parameters(self, values: dict) -> None:
-        core = self.core
-        core.mode = values['mode']
-        core.gains = np.array(values['gains'], dtype=float)
-        core.rate_limits = np.array(values['rate_limits'], dtype=float)
-        core.z_g = float(values['z_g']) or self._nominal_shape[0]
-        core.half_wheelbase = float(values['half_wheelbase']) or self._nominal_shape[1]
-        core.slope_threshold = float(values['slope_threshold'])
-        self.diagnostics.values['mode'] = core.mode
+        self.core.configure(values)
+        self.diagnostics.values['mode'] = self.core.mode
 
     def _restart_time(self) -> None:
+        self.core.restart_time()
         self._planes.clear()
         self._join.reset()
 
@@ -205,7 +276,7 @@ class PostureController(SuiteNode):
 
     def _control(self, stamp, stamp_msg, posture, normal) -> None:
         try:
-            target, rate = self.core.command(posture, normal, self._setpoint)
+            target, rate = self.core.command(posture, normal, self._setpoint, stamp)
         except ValueError as error:
             self.diagnostics.reject('control_failed', str(error))
             target, rate = posture, np.zeros(7)

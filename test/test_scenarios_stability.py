@@ -1,0 +1,88 @@
+"""The ``stability`` posture mode against ``nominal`` in closed loop (issue 8 item 4), on
+ground truth: step_down, step_up, rough ground and a 20 deg cross slope, both modes on
+the same world and seed, through the runner on the in-process transport (the same world
+and cores as the ROS pipeline figure for figure, test_inprocess.py).
+
+Judged once the posture has settled (``metrics.settle_time`` 2 s: both modes start from
+the nominal posture, and the stability posture needs about 1 s to lower the platform):
+the smallest force-angle margin with all four wheels on the ground, and how fast the
+wheels come back after a contact loss, by the longest and by the total time a wheel
+carried no load. A wheel in the air leaves the centre of mass near the diagonal of the
+other three in either mode, so the margin of those moments is reported, not compared.
+"""
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+from hylos_bringup.config import config_path
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
+# Every figure is asserted with this share of its bound at most (issue 8 item 5).
+MARGIN = 0.75
+SETTLE = 2.0
+
+pytestmark = pytest.mark.closed_loop
+
+CROSS_SLOPE = {
+    'description': '20 deg cross slope (uphill on the left), straight at 0.08 m/s',
+    'duration': 9.0, 'seed': 1,
+    'terrain': {'type': 'slope', 'angle': 0.349066, 'direction': 1.570796},
+    'start': {'x': 0.0, 'y': 0.0, 'yaw': 0.0},
+    'trajectory': {'shape': 'straight', 'length': 0.4, 'speed': 0.08, 'start_time': 3.0,
+                   'controller': 'closed_loop'},
+}
+
+
+def scenario_document(name: str) -> dict:
+    if name == 'cross_slope_20':
+        return dict(CROSS_SLOPE)
+    document = yaml.safe_load(config_path('scenarios', f'{name}.yaml').read_text())
+    if name == 'rough':     # 10 s of the 60 s crossing: the same ground, a third of it
+        document['duration'] = 10.0
+        document['trajectory']['length'] = 0.8
+    return document
+
+
+def run(tmp: Path, name: str, mode: str) -> dict:
+    document = scenario_document(name)
+    document['posture'] = {'mode': mode}
+    document['metrics'] = {**document.get('metrics', {}), 'settle_time': SETTLE}
+    path = tmp / f'{name}_{mode}.yaml'
+    path.write_text(yaml.safe_dump(document))
+    result = subprocess.run(
+        [str(RUNNER), str(path), '--quiet', '--transport', 'inprocess', '--output',
+         str(tmp / 'results')], capture_output=True, text=True, timeout=280,
+        stdin=subprocess.DEVNULL)
+    assert result.returncode == 0, result.stderr + result.stdout
+    folder = sorted((tmp / 'results' / path.stem).iterdir())[-1]
+    return json.loads((folder / 'summary.json').read_text())
+
+
+@pytest.mark.parametrize('name', ['step_down', 'step_up', 'rough', 'cross_slope_20'])
+def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_sooner(
+        tmp_path, name):
+    nominal, stability = run(tmp_path, name, 'nominal'), run(tmp_path, name, 'stability')
+    for mode, s in (('nominal', nominal), ('stability', stability)):
+        print(f"\n{name} {mode}: stance margin min {s['stance_margin_min_deg']:.2f} deg, "
+              f"margin min {s['stability_margin_min_deg']:.2f} deg, unloaded longest "
+              f"{s['lift_off_max_s']:.2f} s, total {s['lift_off_total_s']:.2f} s, |roll| "
+              f"{s['roll_abs_max_deg']:.2f} deg, tipped {s['tipped_over']}")
+    assert not stability['tipped_over'] and not nominal['tipped_over']
+    assert stability['windows']['stance_margin_min_deg'][0] >= SETTLE
+    # The gain a lower centre of mass gives on level ground is 6 deg (39.8 against 33.9):
+    # at least half of it everywhere.
+    assert stability['stance_margin_min_deg'] >= nominal['stance_margin_min_deg'] + 3.0
+    # Back on the ground no later at the worst (one 0.05 s contact window of tolerance),
+    # and sooner in sum.
+    assert stability['lift_off_max_s'] <= nominal['lift_off_max_s'] + 0.05
+    assert stability['lift_off_total_s'] <= nominal['lift_off_total_s'] + 0.05
+    if nominal['lift_off_total_s'] > 0.3:
+        assert stability['lift_off_total_s'] <= MARGIN * nominal['lift_off_total_s']
+    # And the path as well kept (the cross slope's own error is 8 cm in either mode: the
+    # rover slides downhill between the cross-track corrections).
+    assert stability['final_position_error_m'] <= nominal['final_position_error_m'] + 0.03
