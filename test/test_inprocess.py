@@ -2,8 +2,8 @@
 and seed, every figure of summary.json is identical to the ROS run's (the nodes are thin:
 a difference would be logic living in a node adapter). One case starts away from the
 origin, so the estimator's ``initial_pose`` takes the runner's path in both; one has the
-sensor noise of ``--sensor-noise``, drawn once per control step in both (the bridge once
-drew an extra reading at start-up). The asymmetric terrain's comparison is
+default sensor noise, drawn once per control step in both (the bridge once drew an extra
+reading at start-up). The asymmetric terrain's comparison is
 test_scenarios_closed_loop's same-seed test."""
 
 import json
@@ -22,10 +22,10 @@ TRANSPORT_FIELDS = {'real_time_factor', 'message_counts', 'non_finite_messages',
 
 @pytest.mark.closed_loop
 @pytest.mark.timeout(900)
-@pytest.mark.parametrize('name, duration, start, noise', [
-    ('slope_45', 5.5, None, True), ('rough', 3.0, (0.3, -0.2, 0.4), False)])
-def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration, start, noise):
-    scenario = load_scenario(name).with_overrides(duration=duration, sensor_noise=noise)
+@pytest.mark.parametrize('name, duration, start, sensors', [
+    ('slope_45', 5.5, None, 'noisy'), ('rough', 3.0, (0.3, -0.2, 0.4), 'exact')])
+def test_inprocess_and_ros_give_identical_figures(tmp_path, name, duration, start, sensors):
+    scenario = load_scenario(name).with_overrides(duration=duration, sensors=sensors)
     if start is not None:
         scenario = replace(scenario, start=start)
     ros = json.loads((run(scenario, tmp_path / 'ros', quiet=True)

@@ -11,8 +11,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 OPTIONS = ('--posture-control', '--trajectory', '--terrain-file', '--cell-size',
-           '--height-scale', '--speed', '--duration', '--seed', '--sensor-noise', '--gui',
-           '--output')
+           '--height-scale', '--speed', '--duration', '--seed', '--sensors', '--gui',
+           '--no-plots', '--output')
 
 
 def _run(*args, timeout=120):

@@ -103,17 +103,28 @@ def test_overrides_replace_only_what_they_name():
         base.with_overrides(speed=0.0)
 
 
-def test_sensor_noise_adds_the_bridge_noise_and_keeps_the_scenarios_parameters():
+def test_sensors_are_noisy_by_default_and_a_scenarios_own_noise_wins():
+    """Issue 8 item 5: every scenario runs with a Hylos-class rover's sensor noise unless
+    it (or ``--sensors exact``) asks for exact readings; a noise the scenario sets itself
+    is kept."""
     base = load_scenario('step_up')
-    noisy = base.with_overrides(sensor_noise=True)
-    assert noisy.parameters['inverse_velocity_solver'] == base.parameters[
-        'inverse_velocity_solver']
-    bridge = node_parameters(noisy)['sim_bridge']
+    assert base.sensors == 'noisy'
+    bridge = node_parameters(base)['sim_bridge']
+    assert {key: bridge[key] for key in sensor_noise_parameters()} == sensor_noise_parameters()
     assert bridge['noise.attitude'] == pytest.approx(0.0017)
     assert set(sensor_noise_parameters()) == {
         'noise.attitude', 'noise.gyro', 'noise.accel', 'noise.encoder_resolution',
         'noise.joint_velocity', 'noise.contact_force'}
-    assert 'sim_bridge' not in base.parameters        # the base scenario is untouched
+    exact = base.with_overrides(sensors='exact')
+    assert exact.parameters == base.parameters
+    assert not any(key.startswith('noise.') for key in node_parameters(exact)['sim_bridge'])
+    own = scenario_from_dict('n', {'parameters': {'sim_bridge': {'noise.gyro': 0.05}}})
+    assert node_parameters(own)['sim_bridge']['noise.gyro'] == 0.05
+    assert scenario_from_dict('n', {'sensors': 'exact'}).sensors == 'exact'
+    with pytest.raises(ValueError, match='sensors'):
+        scenario_from_dict('n', {'sensors': 'perfect'})
+    with pytest.raises(ValueError, match='sensors'):
+        base.with_overrides(sensors='perfect')
 
 
 def test_a_noise_seed_draws_other_noise_on_the_same_terrain():

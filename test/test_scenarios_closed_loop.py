@@ -17,14 +17,26 @@ wheel is on the raised ground.
 
 
 import pytest
-from hylos_testing.runs import IN_PROCESS, assert_complete_ros_run
+from hylos_testing.runs import (
+    IN_PROCESS,
+    NOISE_SEEDS,
+    assert_complete_ros_run,
+    noise_seed_ids,
+    seeded,
+)
 
 pytestmark = pytest.mark.closed_loop
+BY_NOISE_SEED = pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
 
 
-def test_asymmetric_holds_the_platform_level_within_one_degree(run):
-    s = run('asymmetric')
-    assert_complete_ros_run(s)
+@BY_NOISE_SEED
+def test_asymmetric_holds_the_platform_level_within_one_degree(run, noise_seed):
+    s = run('asymmetric', *seeded(noise_seed))
+    if noise_seed is None:
+        assert_complete_ros_run(s)
+    print(f"\nasymmetric, {noise_seed_ids(noise_seed)}: roll/pitch error max "
+          f"{s['roll_error_max_deg']:.3f}/{s['pitch_error_max_deg']:.3f} deg, lift-off "
+          f"{s['lift_off_max_s']:.2f} s")
     assert s['duration_s'] >= 37.0          # the whole terrain was crossed
     assert s['roll_error_max_deg'] <= 1.0, s['roll_error_max_deg']
     assert s['pitch_error_max_deg'] <= 1.0, s['pitch_error_max_deg']
@@ -32,15 +44,20 @@ def test_asymmetric_holds_the_platform_level_within_one_degree(run):
     assert s['lift_off_max_s'] <= 0.2, s['lift_off_longest_s']
 
 
-def test_asymmetric_rolling_exceeds_ten_degrees_or_tips_over(run):
-    s = run('asymmetric_rolling', '--duration', 16, *IN_PROCESS)
+@BY_NOISE_SEED
+def test_asymmetric_rolling_exceeds_ten_degrees_or_tips_over(run, noise_seed):
+    s = run('asymmetric_rolling', *seeded(noise_seed, '--duration', 16, *IN_PROCESS))
     assert s['samples'] > 0 and s['non_finite_messages'] == 0
     assert s['tipped_over'] or s['roll_abs_max_deg'] > 10.0, s['roll_abs_max_deg']
 
 
-def test_asymmetric_at_three_times_the_papers_speed(run):
-    s = run('asymmetric', '--speed', 0.25, '--duration', 14)
-    assert_complete_ros_run(s)
+@BY_NOISE_SEED
+def test_asymmetric_at_three_times_the_papers_speed(run, noise_seed):
+    s = run('asymmetric', *seeded(noise_seed, '--speed', 0.25, '--duration', 14))
+    if noise_seed is None:
+        assert_complete_ros_run(s)
+    print(f"\nasymmetric at 0.25 m/s, {noise_seed_ids(noise_seed)}: roll/pitch error max "
+          f"{s['roll_error_max_deg']:.3f}/{s['pitch_error_max_deg']:.3f} deg")
     assert s['roll_error_max_deg'] <= 2.5 and s['pitch_error_max_deg'] <= 2.5, (
         s['roll_error_max_deg'], s['pitch_error_max_deg'])
     assert not s['tipped_over']

@@ -21,6 +21,7 @@ import pytest
 import yaml
 from hylos_bringup.analysis import read_timeseries
 from hylos_description.geometry import load_default_geometry
+from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, seeded
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
@@ -62,12 +63,15 @@ STEP_DOWN_OPEN = pytest.mark.xfail(strict=True, reason='issue 8 item 2: step_dow
                                    'up to 7.3 deg, unloaded up to 0.62 s: over the bounds')
 
 
-@pytest.mark.parametrize('scenario, height', [
-    pytest.param('step_down', 0.12, marks=STEP_DOWN_OPEN), ('step_up', 0.03)])
-def test_a_lifted_wheel_is_pushed_back_before_the_platform_tilts(tmp_path, scenario, height):
-    s = run_summary(scenario, tmp_path, '--transport', 'inprocess')
+@pytest.mark.parametrize('scenario, height, noise_seed', [
+    pytest.param('step_down', 0.12, None, marks=STEP_DOWN_OPEN),
+    *(('step_up', 0.03, seed) for seed in NOISE_SEEDS)])
+def test_a_lifted_wheel_is_pushed_back_before_the_platform_tilts(tmp_path, scenario, height,
+                                                                noise_seed):
+    s = run_summary(scenario, tmp_path, *seeded(noise_seed, *IN_PROCESS))
     assert s['duration_s'] >= 10.0           # both left wheels crossed the edge
-    print(f"\n{scenario}: |roll| {s['roll_abs_max_deg']:.2f} deg, |pitch| "
+    print(f"\n{scenario}, {noise_seed_ids(noise_seed)}: |roll| "
+          f"{s['roll_abs_max_deg']:.2f} deg, |pitch| "
           f"{s['pitch_abs_max_deg']:.2f} deg, unloaded {s['lift_off_max_s']:.2f} s "
           f"(limit {extension_time(height):.3f} + 0.15 s), margin min "
           f"{s['stability_margin_min_deg']:.2f} deg, recovery {s['margin_recovery_max_s']:.2f}"
@@ -90,19 +94,20 @@ def start_away_document(trajectory: dict) -> dict:
             'posture': {'mode': 'nominal'}}
 
 
-@pytest.fixture(scope='module')
-def start_away(tmp_path_factory):
+@pytest.fixture(scope='module', params=NOISE_SEEDS, ids=noise_seed_ids)
+def start_away(tmp_path_factory, request):
     """One run from (1.0, -0.5, 0.7 rad) along a path drawn from there that turns onto
     the terrain's x axis: 0.15 m ahead, an arc of -0.7 rad, 0.4 m along +x, at 0.1 m/s
-    (summary, time series). The left wheels stay off the raised ground's side edge, which
-    a path straight on along 0.7 rad climbs (the test after the next)."""
+    (summary, time series), per noise seed: its own through ROS, the others in process.
+    The left wheels stay off the raised ground's side edge, which a path straight on along
+    0.7 rad climbs (the test after the next)."""
     root = tmp_path_factory.mktemp('start_away')
     document = start_away_document({'shape': 'segments', 'start_time': 1.0, 'segments': [
         {'vx': 0.1, 'duration': 1.5}, {'vx': 0.1, 'yaw_rate': -0.35, 'duration': 2.0},
         {'vx': 0.1, 'duration': 4.0}, {'duration': 1.0}]})
     path = root / 'asymmetric_start.yaml'
     path.write_text(yaml.safe_dump(document))
-    summary = run_summary(path, root / 'results')
+    summary = run_summary(path, root / 'results', *seeded(request.param))
     folder = sorted((root / 'results' / 'asymmetric_start').iterdir())[-1]
     return summary, read_timeseries(folder / 'timeseries.csv')
 

@@ -29,7 +29,14 @@ RECOVERY_MARGIN_DEG = 10.0
 
 
 def _stamp(header) -> float:
-    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+    """Seconds of a header's stamp, as the in-process transport computes them (ns / 1e9):
+    sec + 1e-9 nanosec rounds differently in the last bit, which moved a lift-off time by
+    1e-15 s between the two transports."""
+    return _seconds(header.stamp)
+
+
+def _seconds(time) -> float:
+    return (time.sec * 1_000_000_000 + time.nanosec) / 1_000_000_000
 
 
 def _rpy(q) -> tuple[float, float, float]:
@@ -166,7 +173,7 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
             series[f'force_{name.split("/")[-1]}'].add(_stamp(msg.header), (f.x, f.y, f.z))
         elif name == 'clock':
             clock_sent.append(sent_ns)
-            clock_sim.append(msg.clock.sec + 1e-9 * msg.clock.nanosec)
+            clock_sim.append(_seconds(msg.clock))
         elif name == 'ground_truth/wheel_slip':
             if hasattr(msg, 'header'):
                 series['slip'].add(_stamp(msg.header), _slip_values(msg))
@@ -357,6 +364,7 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
         'speed_mps': scenario.trajectory.speed,
         'seed': scenario.seed,
         'noise_seed': scenario.sensor_seed,
+        'sensors': scenario.sensors,
         'duration_s': float(t[-1] - t[0]),
         'samples': int(len(t)),
         'roll_error_max_deg': roll_max, 'roll_error_rms_deg': roll_rms,

@@ -34,6 +34,7 @@ from hylos_bringup.config import config_path
 from hylos_bringup.reference_path import path_message
 from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 from hylos_bringup.scenario import (
+    SENSORS,
     Scenario,
     available_scenarios,
     load_scenario,
@@ -71,6 +72,7 @@ KNOWN_TOPICS = {
 START_TIMEOUT = 60.0     # wall s for the processes to join the graph (2 loaded cores)
 STALL_TIMEOUT = 30.0     # wall s without simulated time advancing
 TIP_HOLD = 1.0           # sim s recorded after a tip-over before stopping early
+SCENARIO_STEP_TIMEOUT = 10.0  # wall s the lock-step bridge waits for a step's command
 END_TIMEOUT = 20.0       # wall s for every per-step topic to reach the last step
 # Per-step topics of the nodes and of the bridge that the analysis reads.
 NODE_TOPICS = ('joint_commands', 'odom', 'posture', 'cmd_vel')
@@ -160,7 +162,7 @@ class RunState:
 
 
 def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = False,
-        live: tuple[str, int] | None = None) -> Path:
+        live: tuple[str, int] | None = None, plots: bool = True) -> Path:
     """Run ``scenario``; returns its results folder. Raises RunError on failure.
 
     ``video``: also render video.mp4, video.gif and still.png from the run after it
@@ -229,6 +231,11 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         path_pub = node.create_publisher(message_class('nav_msgs/msg/Path'), 'reference_path',
                                          path_qos)
         parameters = node_parameters(scenario)
+        # A loaded machine can keep a step's command past the bridge's 1 s (2 step
+        # time-outs in a 14 s run at load 5 on 2 cores): the bridge then stepped with the
+        # wheels stopped and the run was no longer the seed's (nor the in-process run's).
+        # A scenario waits as long as it takes; a dead node is the runner's watch's.
+        parameters['sim_bridge']['step_timeout'] = SCENARIO_STEP_TIMEOUT
 
         def start(package: str, name: str) -> None:
             args = ros_arguments(name, parameters[name], params_file)
@@ -312,7 +319,7 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
             if live_sink is not None:
                 live_sink.close()
     write_metadata(bag)
-    _write_results(scenario, folder, rtf, end_time)
+    _write_results(scenario, folder, rtf, end_time, plots)
     if video:
         wall = time.monotonic()
         files = _write_video(scenario, folder, state.tipped_at)
@@ -415,9 +422,9 @@ def _send_path(executor, node, publisher, message, processes) -> None:
 
 
 def _write_results(scenario: Scenario, folder: Path, rtf: float,
-                   end_time: float | None = None) -> dict:
+                   end_time: float | None = None, plots: bool = True) -> dict:
     columns, checks = analysis.read_run(folder / 'bag' / 'bag_0.mcap', end_time=end_time)
-    return write_results(scenario, folder, columns, checks, rtf)
+    return write_results(scenario, folder, columns, checks, rtf, with_plots=plots)
 
 
 def write_results(scenario: Scenario, folder: Path, columns: dict, checks: dict, rtf: float,
@@ -466,9 +473,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--noise-seed', type=int,
                         help='seed of the sensor noise alone (default: --seed): the same '
                              'terrain, other draws')
-    parser.add_argument('--sensor-noise', action='store_true',
-                        help="a Hylos-class rover's sensor noise (config/sensor_noise.yaml) "
-                             'instead of exact readings')
+    parser.add_argument('--sensors', choices=SENSORS,
+                        help="noisy: a Hylos-class rover's sensor noise "
+                             '(config/sensor_noise.yaml, the default); exact: none')
     parser.add_argument('--gui', action='store_true', help='open the PyBullet window')
     parser.add_argument('--output', default='results',
                         help='root of the results folders (default: ./results)')
@@ -477,6 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "inprocess: the world and the nodes' cores in this process, "
                              'same lock-step data flow, no bag (hylos_bringup.inprocess)')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    parser.add_argument('--no-plots', action='store_true',
+                        help='summary.json and timeseries.csv only (batch runs)')
     parser.add_argument('--video', action='store_true',
                         help='also write video.mp4, video.gif and still.png (rendered '
                              'headless after the run)')
@@ -496,16 +505,17 @@ def main(argv=None) -> int:
             terrain_file=args.terrain_file, cell_size=args.cell_size,
             height_scale=args.height_scale, speed=args.speed, duration=args.duration,
             seed=args.seed, noise_seed=args.noise_seed, gui=True if args.gui else None,
-            sensor_noise=args.sensor_noise)
+            sensors=args.sensors)
         live = parse_address(args.live_address) if args.live else None
         if args.transport == 'inprocess':
             if args.video or live is not None:
                 raise ValueError('--video and --live need --transport ros')
             from hylos_bringup import inprocess
-            folder = inprocess.run(scenario, Path(args.output), quiet=args.quiet)
+            folder = inprocess.run(scenario, Path(args.output), quiet=args.quiet,
+                                   plots=not args.no_plots)
         else:
             folder = run(scenario, Path(args.output), quiet=args.quiet, video=args.video,
-                         live=live)
+                         live=live, plots=not args.no_plots)
     except (ValueError, RunError, FileNotFoundError, OSError) as error:
         print(f'run_scenario: error: {error}', file=sys.stderr)
         return 1

@@ -23,10 +23,12 @@ TERRAINS = ('flat', 'slope', 'asymmetric', 'rough', 'step', 'pothole', 'heightma
 SHAPES = ('straight', 's_curve', 'segments', 'none')
 SEGMENT_KEYS = ('vx', 'vy', 'yaw_rate', 'duration')
 POSTURE_MODES = ('nominal', 'slope', 'stability', 'off', 'commanded')
+# noisy: a Hylos-class rover's sensor noise (config/sensor_noise.yaml); exact: none.
+SENSORS = ('noisy', 'exact')
 TRAJECTORY_MODES = ('open_loop', 'closed_loop')
 NODES = ('sim_bridge', 'state_estimator', 'posture_controller', 'trajectory_controller',
          'inverse_velocity_solver')
-_TOP_KEYS = {'description', 'duration', 'seed', 'noise_seed', 'terrain', 'start',
+_TOP_KEYS = {'description', 'duration', 'seed', 'noise_seed', 'sensors', 'terrain', 'start',
              'trajectory', 'posture', 'metrics', 'parameters'}
 
 
@@ -102,6 +104,7 @@ class Scenario:
     duration: float = 30.0
     seed: int = 0
     noise_seed: int | None = None      # the sensor noise's seed; None: ``seed``
+    sensors: str = 'noisy'             # one of SENSORS
     terrain: Terrain = field(default_factory=Terrain)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     trajectory: Trajectory = field(default_factory=Trajectory)
@@ -117,17 +120,14 @@ class Scenario:
 
     def with_overrides(self, *, posture_control=None, trajectory=None, terrain_file=None,
                        cell_size=None, height_scale=None, speed=None, duration=None,
-                       seed=None, noise_seed=None, gui=None, sensor_noise=False
+                       seed=None, noise_seed=None, gui=None, sensors=None
                        ) -> 'Scenario':
-        """The scenario with the run_scenario command-line options applied;
-        ``sensor_noise`` adds the bridge noise of config/sensor_noise.yaml
-        (:func:`sensor_noise_parameters`) over the scenario's own; ``noise_seed`` seeds
-        that noise alone (the same terrain, other draws)."""
+        """The scenario with the run_scenario command-line options applied; ``sensors``
+        (one of SENSORS) replaces the scenario's, ``noise_seed`` seeds the sensor noise
+        alone (the same terrain, other draws)."""
         terrain, traj, changes = self.terrain, self.trajectory, {}
-        if sensor_noise:
-            parameters = {node: dict(values) for node, values in self.parameters.items()}
-            parameters.setdefault('sim_bridge', {}).update(sensor_noise_parameters())
-            changes['parameters'] = parameters
+        if sensors is not None:
+            changes['sensors'] = _choice(sensors, SENSORS, 'sensors')
         if terrain_file is not None:
             terrain = replace(terrain, kind='heightmap', file=str(terrain_file))
         if cell_size is not None:
@@ -258,6 +258,7 @@ def scenario_from_dict(name: str, document, base: Path | None = None) -> Scenari
         name=name, description=str(document.get('description', '')).strip(),
         duration=positive(document.get('duration', 30.0), 'duration'), seed=seed,
         noise_seed=None if noise_seed is None else _seed(noise_seed, 'noise_seed'),
+        sensors=_choice(document.get('sensors', 'noisy'), SENSORS, 'sensors'),
         terrain=terrain, start=start, trajectory=trajectory,
         posture_mode=_choice(posture_doc.get('mode', 'nominal'), POSTURE_MODES, 'posture.mode'),
         metrics=metrics, parameters={k: dict(v) for k, v in parameters.items()})
@@ -435,6 +436,8 @@ def node_parameters(scenario: Scenario) -> dict[str, dict]:
                    'start.yaw': scenario.start[2]})
     for key, value in terrain_parameters(scenario.terrain, scenario.seed).items():
         bridge[f'terrain.{key}'] = value
+    if scenario.sensors == 'noisy':     # the scenario's own noise parameters, below, win
+        bridge.update(sensor_noise_parameters())
     # odom starts at the start pose, so that the path, written in terrain (world)
     # coordinates, is a valid odom path (DESIGN.md section 3).
     params['state_estimator']['initial_pose'] = [float(v) for v in scenario.start]

@@ -35,10 +35,10 @@ PATH_PERIOD = 1.0    # wall s between repeats of the path (publish_path's period
 
 
 def straight_scenario(length: float = 1.0, speed: float = 0.1, duration: float = 20.0,
-                      start_time: float = 1.0):
+                      start_time: float = 1.0, sensors: str = 'noisy'):
     """Flat ground, a straight closed-loop path, nominal posture."""
     return scenario_from_dict('faults', {
-        'duration': duration, 'seed': 1, 'terrain': {'type': 'flat'},
+        'duration': duration, 'seed': 1, 'terrain': {'type': 'flat'}, 'sensors': sensors,
         'trajectory': {'shape': 'straight', 'length': length, 'speed': speed,
                        'controller': 'closed_loop', 'start_time': start_time},
         'posture': {'mode': 'nominal'}})

@@ -3,6 +3,27 @@
 from pathlib import Path
 
 IN_PROCESS = ('--transport', 'inprocess')
+# The sensor-noise seeds each closed-loop claim must hold for, each on its own (issue 8
+# item 5): the scenario's own (None: its seed, on the transport the test runs it with,
+# ROS where it is a user's run) and two more drawn on the same terrain, in process.
+NOISE_SEEDS = (None, 101, 102)
+
+
+def noise_seed_ids(seed) -> str:
+    return 'own_noise' if seed is None else f'noise_{seed}'
+
+
+def seeded(noise_seed, *options) -> tuple:
+    """run_scenario ``options`` for one of NOISE_SEEDS: as they are for the scenario's own,
+    else with ``--noise-seed`` on the in-process transport, without plots (the claims
+    read summary.json)."""
+    if noise_seed is None:
+        return options
+    options = tuple(options)
+    if IN_PROCESS[0] in options:
+        at = options.index(IN_PROCESS[0])
+        options = options[:at] + options[at + 2:]
+    return (*options, '--noise-seed', noise_seed, '--no-plots', *IN_PROCESS)
 
 
 def assert_complete_ros_run(summary: dict) -> None:
