@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import yaml
+from hylos_bringup.analysis import contact_threshold
 from hylos_bringup.run_scenario import ros_arguments
 from hylos_bringup.scenario import (
     available_scenarios,
@@ -125,6 +126,18 @@ def test_sensors_are_noisy_by_default_and_a_scenarios_own_noise_wins():
         scenario_from_dict('n', {'sensors': 'perfect'})
     with pytest.raises(ValueError, match='sensors'):
         base.with_overrides(sensors='perfect')
+
+
+def test_the_contact_threshold_stands_above_the_force_sensors_noise():
+    """A wheel in the air reads its sensor's noise (1.6 sigma in norm): with the default
+    noise the contact figures count a wheel as on the ground from 3 N, with exact sensors
+    from metrics.contact_force."""
+    base = load_scenario('step_up')
+    assert contact_threshold(base) == pytest.approx(3.0 * sensor_noise_parameters()[
+        'noise.contact_force'])
+    assert contact_threshold(base.with_overrides(sensors='exact')) == 1.0
+    strict = scenario_from_dict('n', {'metrics': {'contact_force': 6.0}})
+    assert contact_threshold(strict) == 6.0
 
 
 def test_a_noise_seed_draws_other_noise_on_the_same_terrain():

@@ -18,7 +18,12 @@ from hylos_description.rotations import rpy_from_quaternion
 
 from hylos_bringup import metrics
 from hylos_bringup.bag import message_fields, read_bag
-from hylos_bringup.scenario import Scenario, reference_trajectory, trajectory_end_time
+from hylos_bringup.scenario import (
+    Scenario,
+    node_parameters,
+    reference_trajectory,
+    trajectory_end_time,
+)
 
 LEGS = ('fl', 'fr', 'rl', 'rr')
 JOINT_KINDS = ('alpha', 'beta', 'steer', 'wheel')
@@ -287,12 +292,29 @@ def contact_window(columns: dict, scenario: Scenario) -> int:
     return max(1, int(round(scenario.metrics.contact_window / period)))
 
 
+# A free wheel's force sensor reads the norm of its noise (sigma per component): 1.6
+# sigma on average, with a spread of 0.3 sigma over the 5 samples of the contact window,
+# so three sigma is 4.7 spreads above it (and the estimator's own 3 N contact threshold
+# with the default noise).
+NOISE_FLOOR = 3.0
+
+
+def contact_threshold(scenario: Scenario) -> float:
+    """N: the force a wheel's sensor must read for the wheel to count as on the ground,
+    the scenario's ``metrics.contact_force``, raised above the force sensors' noise floor
+    (NOISE_FLOOR times the bridge's ``noise.contact_force``): the contact figures read the
+    force sensors, as on the robot, and with 1 N of noise per component a wheel in the air
+    read 1.6 N, never below the 1 N of exact sensors."""
+    noise = float(node_parameters(scenario)['sim_bridge'].get('noise.contact_force', 0.0))
+    return max(scenario.metrics.contact_force, NOISE_FLOOR * noise)
+
+
 def in_contact(columns: dict, scenario: Scenario) -> np.ndarray:
     """(n, 4) wheel in contact: force norm, averaged over the contact window, at or above
-    the scenario's contact force."""
+    :func:`contact_threshold`."""
     norms = np.column_stack([columns[f'force_norm_{leg}'] for leg in LEGS])
     return metrics.moving_average(norms, contact_window(columns, scenario)) >= \
-        scenario.metrics.contact_force
+        contact_threshold(scenario)
 
 
 def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int = 2000
@@ -384,7 +406,7 @@ def summarize(columns: dict, checks: dict, scenario: Scenario, real_time_factor:
         summary.update(metrics.margin_recovery(t, stability, contact.all(axis=1),
                                                math.radians(RECOVERY_MARGIN_DEG)))
     summary.update(metrics.load_spread(loads))
-    summary.update(metrics.lift_off(t[window], norms[window], scenario.metrics.contact_force,
+    summary.update(metrics.lift_off(t[window], norms[window], contact_threshold(scenario),
                                     contact_window(columns, scenario)))
     finite_slip = np.isfinite(slips)
     summary.update(metrics.slip_figures(np.where(finite_slip, slips, 0.0),
