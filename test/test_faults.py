@@ -93,10 +93,11 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
     reason='issue 11: in real time on a loaded machine the standing rover stutters (true '
            'speed up to 0.3 m/s): the stop after a kill is not held'))])
 def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
-    # Exact sensors: with the default sensor noise the rover was still moving at 0.26 m/s
-    # 1.9 s after the trajectory controller's kill in 2 of 3 lock-step runs (bound 1.5 s),
-    # though the solver's cmd_vel went to zero 0.5 s after the kill as it should; not yet
-    # understood (issue 8 item 5, in the session note).
+    # Exact sensors: with the default sensor noise the rover stops as soon (0.55 s after
+    # the trajectory controller's kill, measured), but standing it dithers at up to
+    # 1.4 cm/s (the legs and wheels answer the noise of the posture estimate and of the
+    # contact forces), above STOPPED, so that the stop counted 1.9 s (bound 1.5 s) in 2 of
+    # 3 lock-step runs. A dead band for a standing rover is open (issue 8 item 5).
     scenario = straight_scenario(length=PATH_LENGTH, speed=PATH_SPEED, duration=DURATION,
                                  sensors='exact')
     reference = reference_trajectory(scenario)
