@@ -3,7 +3,8 @@ scenarios, run by run_scenario on its in-process transport (the ROS pipeline's d
 figure for figure, test_inprocess.py; test_teleop.py crabs and turns on the spot through
 the nodes in their own processes), judged on ground truth by the summary's locomotion
 figures (hylos_bringup.metrics.locomotion_figures); ``mixed_modes`` (all of them in one
-path) likewise; and those figures on a synthetic run."""
+path) likewise, each for three sensor-noise seeds; and those figures on a synthetic
+run."""
 
 import json
 import math
@@ -12,18 +13,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, seeded
 
 from hylos_bringup import metrics
 
+BY_NOISE_SEED = pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
 ROOT = Path(__file__).resolve().parents[1]
 RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 # The nominal posture's bounds on the asymmetric terrain (test_scenarios_closed_loop).
 ATTITUDE_ERROR_DEG = 1.0
 
 
-def run_scenario(name: str, output: Path) -> dict:
+def run_scenario(name: str, output: Path, noise_seed=None) -> dict:
+    """The in-process run of ``name`` for one of NOISE_SEEDS."""
     result = subprocess.run([str(RUNNER), name, '--quiet', '--output', str(output),
-                             '--transport', 'inprocess'],
+                             *map(str, seeded(noise_seed, *IN_PROCESS))],
                             capture_output=True, text=True, timeout=200,
                             stdin=subprocess.DEVNULL)
     assert result.returncode == 0, result.stderr + result.stdout
@@ -41,9 +45,11 @@ def _posture_held(s: dict) -> None:
 
 @pytest.mark.closed_loop
 @pytest.mark.timeout(300)
-def test_crab_goes_sideways_at_a_held_heading(tmp_path):
-    s = run_scenario('crab', tmp_path)
-    print(f"\ncrab {s['crab_distance_m']:.4f} of {s['crab_commanded_m']:.4f} m, yaw drift "
+@BY_NOISE_SEED
+def test_crab_goes_sideways_at_a_held_heading(tmp_path, noise_seed):
+    s = run_scenario('crab', tmp_path, noise_seed)
+    print(f"\ncrab, {noise_seed_ids(noise_seed)}: {s['crab_distance_m']:.4f} of "
+          f"{s['crab_commanded_m']:.4f} m, yaw drift "
           f"{s['crab_yaw_drift_deg']:.2f} deg, flips {s['steering_flips']}")
     _posture_held(s)
     assert s['crab_ratio'] >= 0.95, s['crab_distance_m']
@@ -53,9 +59,11 @@ def test_crab_goes_sideways_at_a_held_heading(tmp_path):
 
 @pytest.mark.closed_loop
 @pytest.mark.timeout(300)
-def test_spot_turn_turns_about_a_held_centre(tmp_path):
-    s = run_scenario('spot_turn', tmp_path)
-    print(f"\nspot turn {s['spot_turn_rad']:.3f} of {s['spot_turn_commanded_rad']:.3f} rad, "
+@BY_NOISE_SEED
+def test_spot_turn_turns_about_a_held_centre(tmp_path, noise_seed):
+    s = run_scenario('spot_turn', tmp_path, noise_seed)
+    print(f"\nspot turn, {noise_seed_ids(noise_seed)}: {s['spot_turn_rad']:.3f} of "
+          f"{s['spot_turn_commanded_rad']:.3f} rad, "
           f"centre drift {100 * s['spot_turn_centre_drift_m']:.2f} cm, "
           f"flips {s['steering_flips']}")
     _posture_held(s)
@@ -92,12 +100,14 @@ def test_locomotion_figures_of_a_synthetic_crab_and_spot_turn():
 
 @pytest.mark.closed_loop
 @pytest.mark.timeout(300)
-def test_mixed_modes_blend_straight_arc_crab_and_spot_turn_in_one_path(tmp_path):
+@BY_NOISE_SEED
+def test_mixed_modes_blend_straight_arc_crab_and_spot_turn_in_one_path(tmp_path, noise_seed):
     """All the modes in one path (in process, without the plots)."""
     from hylos_bringup.scenario import load_scenario
 
     from hylos_bringup import inprocess
-    folder = inprocess.run(load_scenario('mixed_modes'), tmp_path, quiet=True, plots=False)
+    scenario = load_scenario('mixed_modes').with_overrides(noise_seed=noise_seed)
+    folder = inprocess.run(scenario, tmp_path, quiet=True, plots=False)
     s = json.loads((folder / 'summary.json').read_text())
     _posture_held(s)
     assert 0.95 <= s['crab_ratio'] <= 1.05, s['crab_distance_m']
