@@ -18,15 +18,14 @@ wheel is on the raised ground.
 
 import pytest
 from hylos_testing.runs import (
+    BY_NOISE_SEED,
     IN_PROCESS,
-    NOISE_SEEDS,
     assert_complete_ros_run,
     noise_seed_ids,
     seeded,
 )
 
 pytestmark = pytest.mark.closed_loop
-BY_NOISE_SEED = pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
 
 
 @BY_NOISE_SEED

@@ -8,12 +8,12 @@ open loop it is compared with for one.
 import math
 
 import pytest
-from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, seeded
+from hylos_testing.runs import BY_NOISE_SEED, IN_PROCESS, noise_seed_ids, seeded
 
 pytestmark = pytest.mark.closed_loop
 
 
-@pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
+@BY_NOISE_SEED
 def test_curved_path_closed_loop_follows_and_open_loop_drifts(run, noise_seed):
     closed = run('curved_path', *seeded(noise_seed, '--trajectory', 'closed_loop',
                                         *IN_PROCESS))

@@ -8,31 +8,15 @@ run."""
 
 import json
 import math
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
-from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, seeded
+from hylos_testing.runs import BY_NOISE_SEED, IN_PROCESS, noise_seed_ids, run_summary, seeded
 
 from hylos_bringup import metrics
 
-BY_NOISE_SEED = pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
-ROOT = Path(__file__).resolve().parents[1]
-RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 # The nominal posture's bounds on the asymmetric terrain (test_scenarios_closed_loop).
 ATTITUDE_ERROR_DEG = 1.0
-
-
-def run_scenario(name: str, output: Path, noise_seed=None) -> dict:
-    """The in-process run of ``name`` for one of NOISE_SEEDS."""
-    result = subprocess.run([str(RUNNER), name, '--quiet', '--output', str(output),
-                             *map(str, seeded(noise_seed, *IN_PROCESS))],
-                            capture_output=True, text=True, timeout=200,
-                            stdin=subprocess.DEVNULL)
-    assert result.returncode == 0, result.stderr + result.stdout
-    folder = sorted((output / name).iterdir())[-1]
-    return json.loads((folder / 'summary.json').read_text())
 
 
 def _posture_held(s: dict) -> None:
@@ -47,7 +31,7 @@ def _posture_held(s: dict) -> None:
 @pytest.mark.timeout(300)
 @BY_NOISE_SEED
 def test_crab_goes_sideways_at_a_held_heading(tmp_path, noise_seed):
-    s = run_scenario('crab', tmp_path, noise_seed)
+    s = run_summary('crab', tmp_path, *seeded(noise_seed, *IN_PROCESS))
     print(f"\ncrab, {noise_seed_ids(noise_seed)}: {s['crab_distance_m']:.4f} of "
           f"{s['crab_commanded_m']:.4f} m, yaw drift "
           f"{s['crab_yaw_drift_deg']:.2f} deg, flips {s['steering_flips']}")
@@ -61,7 +45,7 @@ def test_crab_goes_sideways_at_a_held_heading(tmp_path, noise_seed):
 @pytest.mark.timeout(300)
 @BY_NOISE_SEED
 def test_spot_turn_turns_about_a_held_centre(tmp_path, noise_seed):
-    s = run_scenario('spot_turn', tmp_path, noise_seed)
+    s = run_summary('spot_turn', tmp_path, *seeded(noise_seed, *IN_PROCESS))
     print(f"\nspot turn, {noise_seed_ids(noise_seed)}: {s['spot_turn_rad']:.3f} of "
           f"{s['spot_turn_commanded_rad']:.3f} rad, "
           f"centre drift {100 * s['spot_turn_centre_drift_m']:.2f} cm, "

@@ -10,15 +10,14 @@ the same run).
 
 import pytest
 from hylos_testing.runs import (
+    BY_NOISE_SEED,
     IN_PROCESS,
-    NOISE_SEEDS,
     assert_complete_ros_run,
     noise_seed_ids,
     seeded,
 )
 
 pytestmark = pytest.mark.closed_loop
-BY_NOISE_SEED = pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
 
 
 # The posture the slope posture must beat. Across the slope (theta_s = 90 deg) psi' = 0

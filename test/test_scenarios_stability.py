@@ -11,17 +11,14 @@ carried no load. A wheel in the air leaves the centre of mass near the diagonal 
 other three in either mode, so the margin of those moments is reported, not compared.
 """
 
-import json
-import subprocess
 from pathlib import Path
 
 import pytest
 import yaml
+from hylos_testing.runs import IN_PROCESS, run_summary
 
 from hylos_bringup.config import config_path
 
-ROOT = Path(__file__).resolve().parents[1]
-RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 # Every figure is asserted with this share of its bound at most (issue 8 item 5).
 MARGIN = 0.75
 SETTLE = 2.0
@@ -54,13 +51,7 @@ def run(tmp: Path, name: str, mode: str) -> dict:
     document['metrics'] = {**document.get('metrics', {}), 'settle_time': SETTLE}
     path = tmp / f'{name}_{mode}.yaml'
     path.write_text(yaml.safe_dump(document))
-    result = subprocess.run(
-        [str(RUNNER), str(path), '--quiet', '--transport', 'inprocess', '--output',
-         str(tmp / 'results')], capture_output=True, text=True, timeout=280,
-        stdin=subprocess.DEVNULL)
-    assert result.returncode == 0, result.stderr + result.stdout
-    folder = sorted((tmp / 'results' / path.stem).iterdir())[-1]
-    return json.loads((folder / 'summary.json').read_text())
+    return run_summary(path, tmp / 'results', *IN_PROCESS)
 
 
 # On step_up (0.03 m under the left track) the stability posture leans into the tilt of

@@ -12,19 +12,14 @@ link 2 vertical and turns link 1 by asin(h / L1), both joints at the rate limit:
 t = asin(h / L1) / leg_rate (0.429 s for 0.12 m, 0.100 s for 0.03 m).
 """
 
-import json
 import math
-import subprocess
-from pathlib import Path
 
 import pytest
 import yaml
 from hylos_bringup.analysis import read_timeseries
 from hylos_description.geometry import load_default_geometry
-from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, seeded
+from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, run_summary, seeded
 
-ROOT = Path(__file__).resolve().parents[1]
-RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 GEOMETRY = load_default_geometry()
 # Every figure is asserted with this share of its bound at most (issue 8 item 5).
 MARGIN = 0.75
@@ -35,17 +30,6 @@ pytestmark = pytest.mark.closed_loop
 def extension_time(height: float) -> float:
     """s: the fastest extension of a nominal leg by ``height`` (module docstring)."""
     return math.asin(abs(height) / GEOMETRY.l1) / GEOMETRY.leg_rate
-
-
-def run_summary(scenario: str, out: Path, *options) -> dict:
-    result = subprocess.run(
-        [str(RUNNER), str(scenario), '--quiet', '--output', str(out), *map(str, options)],
-        capture_output=True, text=True, timeout=280, stdin=subprocess.DEVNULL)
-    assert result.returncode == 0, result.stderr + result.stdout
-    folder = sorted((out / Path(scenario).stem).iterdir())[-1]
-    summary = json.loads((folder / 'summary.json').read_text())
-    assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
-    return summary
 
 
 def test_extension_time_is_the_leg_at_its_rate_limit():

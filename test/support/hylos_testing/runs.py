@@ -1,7 +1,13 @@
 """What the closed-loop scenario tests share about a run_scenario run."""
 
+import json
+import subprocess
 from pathlib import Path
 
+import pytest
+
+ROOT = Path(__file__).resolve().parents[3]
+RUNNER = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'run_scenario'
 IN_PROCESS = ('--transport', 'inprocess')
 # The sensor-noise seeds each closed-loop claim must hold for, each on its own (issue 8
 # item 5): the scenario's own (None: its seed, on the transport the test runs it with,
@@ -11,6 +17,10 @@ NOISE_SEEDS = (None, 101, 102)
 
 def noise_seed_ids(seed) -> str:
     return 'own_noise' if seed is None else f'noise_{seed}'
+
+
+# A test's parameter ``noise_seed``, one of NOISE_SEEDS (for :func:`seeded`).
+BY_NOISE_SEED = pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
 
 
 def seeded(noise_seed, *options) -> tuple:
@@ -24,6 +34,20 @@ def seeded(noise_seed, *options) -> tuple:
         at = options.index(IN_PROCESS[0])
         options = options[:at] + options[at + 2:]
     return (*options, '--noise-seed', noise_seed, '--no-plots', *IN_PROCESS)
+
+
+def run_summary(scenario, out: Path, *options) -> dict:
+    """summary.json of ``run_scenario scenario --quiet --output out *options`` (the
+    installed executable, as a user runs it; ``scenario`` a name or a YAML file), with no
+    NaN or inf on any topic."""
+    result = subprocess.run(
+        [str(RUNNER), str(scenario), '--quiet', '--output', str(out), *map(str, options)],
+        capture_output=True, text=True, timeout=280, stdin=subprocess.DEVNULL)
+    assert result.returncode == 0, result.stderr + result.stdout
+    folder = sorted((out / Path(scenario).stem).iterdir())[-1]
+    summary = json.loads((folder / 'summary.json').read_text())
+    assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
+    return summary
 
 
 def assert_complete_ros_run(summary: dict) -> None:

@@ -62,20 +62,9 @@ class PostureControllerCore:
     def __init__(self, geometry: Geometry, gains=SPEC['gains'].default,
                  rate_limits=SPEC['rate_limits'].default):
         self.geometry = geometry
-        self.mode = SPEC['mode'].default
-        self.gains = np.array(gains, dtype=float)
-        self.rate_limits = np.array(rate_limits, dtype=float)
         nominal = np.asarray(nominal_posture(geometry), dtype=float)
-        self.z_g = float(nominal[2])
-        self.half_wheelbase = float(np.mean(np.abs(nominal[3:])))
-        self._nominal_shape = (self.z_g, self.half_wheelbase)
-        self.slope_threshold = SPEC['slope_threshold'].default
-        self.stability_bounds = StabilityBounds(
-            SPEC['stability_min_clearance'].default, SPEC['stability_max_tilt'].default,
-            joint_margin=SPEC['stability_joint_margin'].default,
-            friction=SPEC['friction_coefficient'].default)
-        self.stability_threshold = SPEC['stability_threshold'].default
-        self.stability_time_constant = SPEC['stability_time_constant'].default
+        self._nominal_shape = (float(nominal[2]), float(np.mean(np.abs(nominal[3:]))))
+        self.configure({**SPEC.defaults(), 'gains': gains, 'rate_limits': rate_limits})
         self._slope_cache = None
         self._stability_cache = None
         self._reachable_cache = None
