@@ -40,8 +40,11 @@ REALTIME_MARGIN = 0.5
 # (1/s, about 4 s to 1 cm). The estimator's kill waits until the rover is back on the
 # path, so that the end of the run judges its re-anchoring alone, whatever the lags the
 # earlier outages left; the path leaves at least ESTIMATOR_MARGIN of sim time after it.
-PATH_LENGTH, PATH_SPEED = 3.0, 0.1
-DURATION = 33.0
+# That kill came at 12.4 to 22.5 s of sim time in lock-step (each restart's wall time
+# runs the sim on by what the load makes of it; a 3 m path, ending at 31.5 s, was too
+# short once in CI): 4 m end at 41.5 s.
+PATH_LENGTH, PATH_SPEED = 4.0, 0.1
+DURATION = 43.0
 ESTIMATOR_MARGIN = 10.0
 # Answered steps are counted over this window (sim s), ending this long before the
 # newest clock heard (the answers of the last steps may still be on their way).
@@ -110,12 +113,13 @@ def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
                 rig.spin_until(lambda: _off_path(rig, reference) <= TRACKING, 120.0,
                                'back on the path before the kill of the estimator')
                 assert rig.sim <= reference.t[-1] - ESTIMATOR_MARGIN, rig.sim
+                estimator_kill = rig.sim
             figures[name] = _kill_and_restart(rig, name, mode)
             t = rig.sim + 1.0
         rig.run_to(scenario.duration, timeout=240.0)
         error = _end_error(rig, reference)
         # The estimator's restart: a jump of the odometry, re-anchored, no run-away.
-        jumps = [s for s in rig.diagnostics.get('trajectory_controller', [])
+        jumps = [s for _, s in rig.diagnostics.get('trajectory_controller', [])
                  if any(kv.key == 'odometry_jump.total' for kv in s.values)]
         assert jumps, rig.log_tails()
         assert error <= 0.05, error
@@ -135,6 +139,7 @@ def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
         assert after >= (0.9 if mode == 'lockstep' else 0.8 * before), (after, before)
     lines = [f'{name}: stopped in {stop:.2f} s, moving {back:.2f} s after the restart'
              for name, (stop, back) in figures.items()]
-    print(f'\n{mode}: ' + '; '.join(lines) + f'; end error {error * 100:.1f} cm; after the '
+    print(f'\n{mode}: ' + '; '.join(lines) + f'; the estimator killed at {estimator_kill:.2f} s'
+          f' of sim time; end error {error * 100:.1f} cm; after the '
           f'bridge restart answered from {answered[0]:.2f} s of sim time, {after:.0%} of '
           f'the steps ({before:.0%} before)')

@@ -9,7 +9,9 @@ The publisher switches its command on the sim clock it hears itself, and reports
 time of each switch: what was commanded is known in sim time whatever the machine's load
 (the crab's distance is the speed times the sim time it was commanded, measured from its
 start to the start of the spot turn; the turn's angle likewise, to the end of the phase).
-The re-steering of each change of mode counts against the rover. Each case runs once
+The re-steering of each change of mode counts against the rover. Distances are taken
+between samples the rover stands or drives straight at, so that a stretch of ground truth
+this process missed under load cannot shorten them (:func:`figures`). Each case runs once
 (module cache) and is judged by two tests: what teleop must never do (stall a step, flip a
 wheel, drift), and the distance and angle of the issue.
 """
@@ -33,6 +35,7 @@ FORWARD_TIME, REST_TIME = 0.5, 0.5
 # real time the figures are not asserted (below), so its run keeps to 2.5 s.
 MANOEUVRE = {'lockstep': 8.0, 'realtime': 2.5}
 STEADY_MARGIN = 0.2   # s
+REST_STOP = 0.1       # s into a rest: the rover stands (it stops within 0.05 s)
 RATES = (20.0, 1000.0)
 # The real-time rig must keep wall pace (its cmd_vel waits are asserted): alone on the
 # cores (serial); the lock-step one runs beside other tests, its figures are its own.
@@ -57,9 +60,20 @@ def teleop_process(rig, plan: list) -> NodeProcess:
                        env, rig.log_dir / 'teleop.log').start()
 
 
-def _at(series, t):
-    """The sample of ``series`` [(t, ...)] nearest t."""
-    return min(series, key=lambda sample: abs(sample[0] - t))
+def _last_before(series, t: float):
+    """The last sample of ``series`` [(t, ...)] at or before t."""
+    return [sample for sample in series if sample[0] <= t][-1]
+
+
+def _first_after(series, t: float):
+    """The first sample of ``series`` [(t, ...)] at or after t."""
+    return next(sample for sample in series if sample[0] >= t)
+
+
+def _longest_gap(series, t0: float, t1: float) -> float:
+    """The longest stretch (sim s) of [t0, t1] without a sample of ``series``."""
+    times = [t0, *(sample[0] for sample in series if t0 < sample[0] < t1), t1]
+    return max(b - a for a, b in zip(times, times[1:], strict=False))
 
 
 def figures(rig, changes: list, end: list) -> dict:
@@ -68,17 +82,27 @@ def figures(rig, changes: list, end: list) -> dict:
     [sim, wall] where it ended; the crab along the left of the heading it started with."""
     crab_start, rest_start, turn_start, turn_end = (changes[k][0] for k in (1, 2, 3, 4))
     truth, yaw = rig.truth, rig.yaw
-    crab0, crab1 = _at(truth, crab_start), _at(truth, turn_start)
-    heading = _at(yaw, crab_start)[1]
-    lateral = (-(crab1[1] - crab0[1]) * math.sin(heading)
-               + (crab1[2] - crab0[2]) * math.cos(heading))
+    # The crab from a sample of the straight before it (which adds nothing to the left)
+    # to one of the rest after it (the rover stands within 0.05 s; should a gap hide the
+    # rest, the first sample of the spot turn is as good, within its centre drift). This
+    # process may miss a stretch of ground truth when the machine's load starves it: the
+    # bridge keeps the last 10 samples for a slow reader (DESIGN.md's QoS), and a 3 s
+    # stop of this process lost 1.6 s of them (measured). The nearest sample to an
+    # instant was up to 0.8 s of crab short then.
+    _, x0, y0, _ = _last_before(truth, crab_start)
+    _, x1, y1, _ = _first_after(truth, rest_start + REST_STOP)
+    heading = _last_before(yaw, crab_start)[1]
+    lateral = -(x1 - x0) * math.sin(heading) + (y1 - y0) * math.cos(heading)
     yaw_crab = [y for t, y in yaw if crab_start <= t <= turn_start]
-    turn0 = _at(truth, turn_start)
     turned = 0.0
-    samples = [y for t, y in yaw if turn_start <= t <= end[0]]
+    # From the last heading before the turn (the rover stands there; after a gap of the
+    # samples the first of the turn may come late).
+    samples = ([y for t, y in yaw if t <= turn_start][-1:]
+               + [y for t, y in yaw if turn_start < t <= end[0]])
     for a, b in zip(samples, samples[1:], strict=False):
         turned += math.remainder(b - a, 2.0 * math.pi)
-    centre = max(math.hypot(x - turn0[1], y - turn0[2]) for t, x, y, _ in truth
+    # The turn's centre drift from where the rover stood in the rest.
+    centre = max(math.hypot(x - x1, y - y1) for t, x, y, _ in truth
                  if turn_start <= t <= end[0])
     # A branch flip swings a wheel by about pi within a step while the command is steady:
     # not in the second after each change of mode (the re-steering), nor in the last
@@ -98,15 +122,24 @@ def figures(rig, changes: list, end: list) -> dict:
         'turned': turned, 'turn_expected': changes[3][4] * (turn_end - turn_start),
         'centre_drift': centre,
         'sim_per_wall': (end[0] - changes[0][0]) / (end[1] - changes[0][1]),
+        'truth_gap_s': _longest_gap(truth, changes[0][0], end[0]),
     }
 
 
-def wait_timeouts(rig) -> int:
-    """cmd_vel waits the solver gave up on, from its diagnostics."""
-    counts = [int(value.value) for name, statuses in rig.diagnostics.items()
-              if 'inverse_velocity_solver' in name for status in statuses
-              for value in status.values if value.key == 'cmd_vel_wait_timeouts']
-    return max(counts, default=0)
+def solver_counts(rig, key: str) -> list:
+    """[(sim s, count)] of the solver's diagnostics value ``key``, in report order."""
+    return [(t, int(value.value)) for name, reports in rig.diagnostics.items()
+            if 'inverse_velocity_solver' in name for t, status in reports
+            for value in status.values if value.key == key]
+
+
+def count_between(series: list, t0: float, t1: float) -> int:
+    """How much a cumulative count of ``series`` grew from its last report before t0 to
+    its first report after t1 (the reports come once per diagnostics period)."""
+    before = [n for t, n in series if t <= t0]
+    after = [n for t, n in series if t >= t1]
+    return (after[0] if after else max((n for _, n in series), default=0)) - (
+        before[-1] if before else 0)
 
 
 def drive(mode: str, folder: Path, plan: list) -> dict:
@@ -131,8 +164,14 @@ def drive(mode: str, folder: Path, plan: list) -> dict:
         for k in range(len(plan)):
             phase = changes[5 * k:5 * k + 5]
             phase_end = changes[5 * k + 5] if k + 1 < len(plan) else end
-            runs[k] = {**figures(rig, phase, phase_end), 'sent': report['sent'][k]}
-        runs['wait_timeouts'] = wait_timeouts(rig)
+            runs[k] = {**figures(rig, phase, phase_end), 'sent': report['sent'][k],
+                       'publisher_gap_wall_s': report['gaps'][k][0],
+                       'publisher_gap_sim_s': report['gaps'][k][1],
+                       'cmd_vel_stale_steps': count_between(
+                           solver_counts(rig, 'cmd_vel_stale_steps'), phase[1][0],
+                           phase[4][0])}
+        runs['wait_timeouts'] = max(
+            (n for _, n in solver_counts(rig, 'cmd_vel_wait_timeouts')), default=0)
     return runs
 
 
@@ -176,6 +215,11 @@ def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mod
         assert result['crab_yaw_drift_deg'] <= 2.0, (rate, result)
         assert result['centre_drift'] <= 0.02, (rate, result)
         assert result['flips'] == 0, (rate, result)
+        # The teleop commands kept the rover going: no step of the manoeuvres found
+        # cmd_vel stale (its publisher's longest gap, printed, was well within the
+        # solver's 0.5 s cmd_vel_timeout of sim time: 0.04-0.06 s, 0.35 s of wall time
+        # at a load of 11).
+        assert result['cmd_vel_stale_steps'] == 0, (rate, result)
 
 
 REALTIME_OPEN = pytest.mark.xfail(strict=True, reason=(

@@ -66,9 +66,10 @@ def test_cmd_vel_sync_without_a_source_or_waiting_takes_the_newest():
         sync.wait = wait
         choice = sync.select(30 * MS, 20 * MS, has_source=lambda h=has_source: h)
         np.testing.assert_array_equal(choice.cmd_vel, [0.1, 0.0, 0.0])
+    assert sync.stale_steps == 0
     sync.timeout = 10 * MS
     stale = sync.select(30 * MS, 20 * MS, has_source=lambda: False)
-    assert stale.stale and not stale.cmd_vel.any()
+    assert stale.stale and not stale.cmd_vel.any() and sync.stale_steps == 1
 
 
 def test_cmd_vel_sync_out_of_step_after_a_time_out_until_it_answers_in_a_row():

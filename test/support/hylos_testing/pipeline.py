@@ -63,7 +63,7 @@ class PipelineRig:
         self.commands = []        # (epoch, t, max |wheel rate|) of joint_commands
         self.yaw = []             # (t, yaw) of ground_truth/odom, this epoch
         self.steering = []        # (t, steering angles) of joint_commands
-        self.diagnostics = {}     # node name -> [DiagnosticStatus]
+        self.diagnostics = {}     # node name -> [(stamp s, DiagnosticStatus)]
         self._lease = None
         self.context = None
         self._path_sent = math.inf     # wall time of the last repeat of the path
@@ -201,8 +201,9 @@ class PipelineRig:
                                   if n.endswith('steer')]))
 
     def _on_diagnostics(self, msg) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
         for status in msg.status:
-            self.diagnostics.setdefault(status.name, []).append(status)
+            self.diagnostics.setdefault(status.name, []).append((t, status))
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)

@@ -9,7 +9,10 @@ switched up to a second of sim time late).
 clock from ``lead`` s after the first clock heard. It prints one JSON line: every change
 of command as ``[sim s, wall s, vx, vy, yaw_rate]`` (the sim time of the newest clock when
 it was first sent) and last ``[sim s, wall s]`` where the plan ended, the commands sent per
-phase; it exits after the last phase (or at ``--timeout`` wall seconds).
+phase and each phase's longest gap between two commands ``[wall s, sim s]`` (a publisher
+starved by the machine's load for longer than the solver's ``cmd_vel_timeout`` of sim time
+stops the rover, as it must); it exits after the last phase (or at ``--timeout`` wall
+seconds).
 """
 
 import argparse
@@ -69,6 +72,7 @@ def main(argv=None) -> int:
         publisher.publish(message)
         time.sleep(1.0 / plan[0]['rate'])
     changes, sent = [], [0] * len(plan)
+    gaps = [[0.0, 0.0] for _ in plan]
     if clock['sim'] is not None:
         rows = schedule(plan, clock['sim'] + args.lead)
         phase_of = {}
@@ -76,6 +80,7 @@ def main(argv=None) -> int:
             for _ in phase['segments']:
                 phase_of[len(phase_of)] = k
         current, next_send, row = None, time.monotonic(), 0
+        last = None   # (wall, sim) of the previous command
         while time.monotonic() < deadline:
             sim = clock['sim']
             while row < len(rows) and sim >= rows[row][1]:
@@ -87,9 +92,14 @@ def main(argv=None) -> int:
                 command = (0.0, 0.0, 0.0)
             twist.linear.x, twist.linear.y, twist.angular.z = command
             publisher.publish(message)
-            sent[phase_of[row]] += 1
+            now, phase = time.monotonic(), phase_of[row]
+            sent[phase] += 1
+            if last is not None:
+                gaps[phase] = [max(gaps[phase][0], now - last[0]),
+                               max(gaps[phase][1], sim - last[1])]
+            last = (now, sim)
             if command != current:
-                changes.append([sim, time.monotonic(), *command])
+                changes.append([sim, now, *command])
                 current = command
             next_send += 1.0 / rate
             time.sleep(max(0.0, next_send - time.monotonic()))
@@ -98,7 +108,7 @@ def main(argv=None) -> int:
             publisher.publish(message)
             changes.append([clock['sim'], time.monotonic(), 0.0, 0.0, 0.0])
         changes.append([clock['sim'], time.monotonic()])   # the end of the plan
-    print(json.dumps({'changes': changes, 'sent': sent}), flush=True)
+    print(json.dumps({'changes': changes, 'sent': sent, 'gaps': gaps}), flush=True)
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()

@@ -392,6 +392,7 @@ class CmdVelSync:
         self.in_step = True         # the source answers the stamps we solve
         self.waiting = False
         self.wait_timeouts = 0
+        self.stale_steps = 0        # steps solved with cmd_vel missing or stale (zero)
         self.teleop_received = 0    # cmd_vel taken as teleop's (not an answer to a step)
         self.first_sensor = None    # stamps (ns) of the first and newest joint_states
         self.newest_sensor = None
@@ -478,6 +479,7 @@ class CmdVelSync:
                     return CmdVelChoice(None, previous, start)
         self.waiting = False
         if entry is None or stamp - entry[0] > self.timeout:
+            self.stale_steps += 1
             return CmdVelChoice(np.zeros(3), stale=True)
         return CmdVelChoice(entry[1])
 
@@ -712,6 +714,7 @@ class InverseVelocitySolver(SuiteNode):
             self._cmd_vel_timer.cancel()
             self.diagnostics.condition('cmd_vel', WARN if choice.stale else None,
                                        'cmd_vel missing or stale: horizontal motion stopped')
+            self.diagnostics.values['cmd_vel_stale_steps'] = self.cmd_vel_sync.stale_steps
             self._join.take(stamp)
             if forces is not None and not rate.any() and np.array_equal(target, posture):
                 forces = None   # the posture controller holds (off): so do the legs
