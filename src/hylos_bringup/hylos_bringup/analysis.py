@@ -323,11 +323,19 @@ def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int =
     true roll and pitch and the measured joints: contact points of the direct kinematic
     model, whole-robot centre of mass, gravity as the net force; the support polygon holds
     the wheels in contact only (fewer than three: margin 0). Evaluated on at most
-    ``max_evaluations`` evenly spread steps and held in between."""
+    ``max_evaluations`` evenly spread steps and held in between. The steps on four wheels
+    whose quadrilateral is its own hull (nearly all) are evaluated in one numpy pass
+    (model.stability_posture.force_angle_margins), the others one by one."""
     from hylos_description.geometry import load_default_geometry
     from hylos_description.rotations import rotation_matrix
     from hylos_posture.model.posture import direct_kinematics
     from hylos_posture.model.stability import force_angle_margin
+    from hylos_posture.model.stability_posture import (
+        centres_of_mass,
+        force_angle_margins,
+        quadrilateral_is_hull,
+        weight_directions,
+    )
     from hylos_posture.model.statics import centre_of_mass
 
     geometry = load_default_geometry()
@@ -336,20 +344,34 @@ def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int =
     margins = np.full(n, np.nan)
     joints = {kind: np.column_stack([columns[f'{kind}_{leg}'] for leg in LEGS])
               for kind in ('alpha', 'beta', 'steer')}
+    roll, pitch = np.asarray(columns['gt_roll']), np.asarray(columns['gt_pitch'])
     weight = np.array([0.0, 0.0, -geometry.total_mass * GRAVITY])
+    four, points = [], []
     for k in range(0, n, stride):
-        roll, pitch = columns['gt_roll'][k], columns['gt_pitch'][k]
         alpha, beta, gamma = joints['alpha'][k], joints['beta'][k], joints['steer'][k]
-        if not np.all(np.isfinite([roll, pitch, *alpha, *beta, *gamma])):
+        if not np.all(np.isfinite([roll[k], pitch[k], *alpha, *beta, *gamma])):
             continue
         if np.count_nonzero(contact[k]) < 3:
             margins[k] = 0.0
             continue
-        estimate = direct_kinematics(geometry, roll, pitch, alpha, beta, gamma)
-        net_force = rotation_matrix(roll, pitch).T @ weight
+        estimate = direct_kinematics(geometry, roll[k], pitch[k], alpha, beta, gamma)
+        if contact[k].all():
+            four.append(k)
+            points.append(estimate.contact_points)
+            continue
         margins[k] = force_angle_margin(estimate.contact_points[contact[k]],
                                         centre_of_mass(geometry, alpha, beta),
-                                        net_force).margin_rad
+                                        rotation_matrix(roll[k], pitch[k]).T @ weight
+                                        ).margin_rad
+    if four:
+        index = np.array(four)
+        points = np.array(points)
+        com = centres_of_mass(geometry, joints['alpha'][index], joints['beta'][index])
+        force = geometry.total_mass * GRAVITY * weight_directions(roll[index], pitch[index])
+        hull = quadrilateral_is_hull(points, force)
+        margins[index[hull]] = force_angle_margins(points[hull], com[hull], force[hull])
+        for j in np.flatnonzero(~hull):
+            margins[index[j]] = force_angle_margin(points[j], com[j], force[j]).margin_rad
     valid = np.isfinite(margins)
     if np.any(valid):
         index = np.maximum.accumulate(np.where(valid, np.arange(n), 0))

@@ -158,6 +158,9 @@ def test_legs_within_limits_is_the_leg_solution_of_each_posture():
         one_by_one = [leg_angles_for_posture(GEOMETRY, p, ground).within_limits
                       for p in postures]
         np.testing.assert_array_equal(batch, one_by_one)
+        # One posture at a time: the float path of the controller's check.
+        single = [legs_within_limits(GEOMETRY, p, ground)[0] for p in postures]
+        np.testing.assert_array_equal(single, one_by_one)
         assert 0.2 < batch.mean() < 0.9     # both kinds are exercised
 
 

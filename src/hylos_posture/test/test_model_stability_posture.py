@@ -25,6 +25,7 @@ from hylos_posture.model.stability_posture import (
     force_angle_margins,
     friction_ratio,
     parallel_attitude,
+    quadrilateral_is_hull,
     stability_posture,
     support_points,
     weight_directions,
@@ -71,10 +72,23 @@ def test_batch_legs_points_and_margins_are_the_one_posture_functions(ground):
         np.testing.assert_allclose(weight[k], -rotation_matrix(*postures[k, :2]).T @ LEVEL,
                                    atol=1e-15)
         # The quadrilateral fl, rl, rr, fr is the convex hull force_angle_margin finds.
+        assert quadrilateral_is_hull(points[k:k + 1], weight[k:k + 1])[0]
         assert margins[k] == pytest.approx(
             force_angle_margin(exact, com[k], weight[k]).margin_rad, abs=1e-12)
         checked += 1
     assert checked >= 100
+
+
+def test_a_quadrilateral_that_is_not_its_hull_is_told():
+    square = np.array([[0.3, 0.2, 0.0], [0.3, -0.2, 0.0], [-0.3, 0.2, 0.0], [-0.3, -0.2, 0.0]])
+    down = np.array([[0.0, 0.0, -1.0]])
+    assert quadrilateral_is_hull(square[None], down)[0]
+    inside = square.copy()
+    inside[0] = [-0.2, 0.1, 0.0]          # fl inside the triangle of the other three
+    crossed = square[[1, 0, 2, 3]]        # fl and fr swapped: the edges cross
+    for points in (inside, crossed):
+        assert not quadrilateral_is_hull(points[None], down)[0]
+    assert not quadrilateral_is_hull(square[None], -down)[0]   # seen from below: clockwise
 
 
 @pytest.mark.parametrize('ground', GROUNDS.values(), ids=GROUNDS.keys())

@@ -481,8 +481,47 @@ def upright_legs(geometry, postures, ground_normal=None, joint_margin: float = 0
 def legs_within_limits(geometry, postures, ground_normal=None) -> np.ndarray:
     """:func:`leg_angles_for_posture` ``.within_limits`` (upright wheels, gamma = 0) of each
     row of ``postures`` (k, 7) (:func:`upright_legs`): the search of
-    :func:`reachable_posture` costs a few calls instead of thirty."""
+    :func:`reachable_posture` costs a few calls instead of thirty. One posture, the
+    controller's check in every cycle, goes the same way on floats
+    (:func:`_one_posture_within_limits`), where numpy calls on 4 legs cost more than the
+    arithmetic."""
+    postures = np.asarray(postures, dtype=float)
+    if postures.shape == (7,) or postures.shape == (1, 7):
+        normal = Z_0 if ground_normal is None else validate_normals(ground_normal)[0]
+        return np.array([_one_posture_within_limits(geometry, postures.ravel().tolist(),
+                                                    normal.tolist())])
     return upright_legs(geometry, postures, ground_normal).within
+
+
+def _one_posture_within_limits(geometry, posture: list, ground: list) -> bool:
+    """:func:`upright_legs` ``.within`` of one posture, on floats: the same operations in
+    the same order, leg by leg."""
+    roll, pitch, z_g = posture[:3]
+    wx, wy, wz = ground
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    nx = cp * wx - sp * wz
+    ny = sp * sr * wx + cr * wy + cp * sr * wz
+    nz = sp * cr * wx - sr * wy + cp * cr * wz
+    if abs(nz) < 1e-9:
+        return False
+    l1, l2, radius = geometry.l1, geometry.l2, geometry.wheel_radius
+    rim = radius * math.hypot(nx, nz)
+    legs = zip(geometry.hips.tolist(), posture[3:], geometry.alpha_nominal.tolist(),
+               geometry.beta_nominal.tolist(), geometry.alpha_min.tolist(),
+               geometry.alpha_max.tolist(), geometry.beta_min.tolist(),
+               geometry.beta_max.tolist(), strict=True)
+    for (hip_x, hip_y, _), e, alpha_n, beta_n, alpha_min, alpha_max, beta_min, beta_max in legs:
+        dz = (-z_g - nx * e - ny * hip_y + rim) / nz
+        dx = e - hip_x
+        cos_beta = (dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        if abs(cos_beta) > 1.0:
+            return False
+        beta = math.copysign(1.0, beta_n) * math.acos(cos_beta)
+        alpha = math.atan2(dz, dx) - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
+        alpha += 2.0 * math.pi * round((alpha_n - alpha) / (2.0 * math.pi))
+        if not (alpha_min <= alpha <= alpha_max and beta_min <= beta <= beta_max):
+            return False
+    return True
 
 
 def reachable_posture(geometry, posture, ground_normal=None, *, levels: int = 3,

@@ -126,6 +126,16 @@ def force_angle_margins(points, com, force) -> np.ndarray:
     return (signs * angles).min(axis=1)
 
 
+def quadrilateral_is_hull(points, force) -> np.ndarray:
+    """(k,) whether fl, rl, rr, fr of points (k,4,3), seen along -force (k,3), is their
+    convex hull counter-clockwise: where :func:`force_angle_margins` is
+    :func:`.stability.force_angle_margin` (which takes the hull)."""
+    corners = points[:, POLYGON, :]
+    edges = np.roll(corners, -1, axis=1) - corners
+    turns = (np.cross(edges, np.roll(edges, -1, axis=1)) * -force[:, None, :]).sum(axis=2)
+    return np.all(turns > 1e-15 * np.linalg.norm(force, axis=1)[:, None], axis=1)
+
+
 def friction_ratio(geometry, posture, alpha, beta, normal) -> float:
     """Largest |tangential| / normal static contact force (eq. 15, least norm) of a posture
     with upright wheels; inf when a wheel would pull."""
