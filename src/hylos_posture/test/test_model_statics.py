@@ -65,6 +65,8 @@ def test_forces_balance_the_weight_and_both_methods_agree(seed):
     least = contact_forces(GEOMETRY, c)
     waldron = contact_forces(GEOMETRY, c, method='zero_interaction')
     assert least.residual < 1e-9 and waldron.residual < 1e-9
+    # f_0 is the same minimum-norm balance, bit for bit.
+    np.testing.assert_array_equal(reference_normal_forces(GEOMETRY, c), least.normal_forces)
     np.testing.assert_allclose(least.forces, waldron.forces, atol=1e-9)
     # Force and moment balance about G in base_link, with the weight at the robot's COM.
     weight = c.rotation.T @ np.array([0.0, 0.0, -WEIGHT])

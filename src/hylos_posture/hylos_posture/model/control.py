@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from .kinematics import leg_kinematics
-from .statics import contact_forces
+from .statics import contact_forces, gravity_wrench, minimum_norm_forces
 
 # The statically indeterminate ("twist", diagonal) load pattern of a rectangular stance,
 # legs fl, fr, rl, rr: one diagonal pair loaded, the other unloaded.
@@ -47,7 +47,15 @@ def posture_rate(pi_d, pi, gains, rate_limits) -> np.ndarray:
 def reference_normal_forces(geometry, configuration, method: str = 'minimum_norm',
                             kinematics=None) -> np.ndarray:
     """f_0 (4,): the normal contact forces of the force balance (eq. 15) for the weight.
-    ``kinematics``: the configuration's leg_kinematics when the caller has it already."""
+    ``kinematics``: the configuration's leg_kinematics when the caller has it already.
+    The minimum-norm forces straight from their closed form (statics), without the
+    balance's residual and base-frame forces that :func:`.statics.contact_forces` adds."""
+    if method == 'minimum_norm':
+        c = configuration
+        kin = leg_kinematics(geometry, c) if kinematics is None else kinematics
+        f = minimum_norm_forces(kin, c.roll, c.pitch, gravity_wrench(geometry, c))
+        if f is not None:
+            return f[2::3]
     return contact_forces(geometry, configuration, method=method,
                           kinematics=kinematics).normal_forces
 

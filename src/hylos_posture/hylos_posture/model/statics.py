@@ -113,7 +113,7 @@ def contact_forces(geometry, configuration: Configuration, wrench=None,
     if w.shape != (6,) or not np.all(np.isfinite(w)):
         raise ValueError(f'wrench must be 6 finite numbers, got {w!r}')
     if method == 'minimum_norm':
-        f = _minimum_norm_forces(kin, c.roll, c.pitch, w)
+        f = minimum_norm_forces(kin, c.roll, c.pitch, w)
         if f is None:
             f = np.linalg.lstsq(lin_t, w, rcond=None)[0]
     elif method == 'zero_interaction':
@@ -134,7 +134,7 @@ def contact_forces(geometry, configuration: Configuration, wrench=None,
     return ForceDistribution(forces, forces_base, vertical, residual, method)
 
 
-def _minimum_norm_forces(kin, roll: float, pitch: float, w: np.ndarray) -> np.ndarray | None:
+def minimum_norm_forces(kin, roll: float, pitch: float, w: np.ndarray) -> np.ndarray | None:
     """The least-norm f of L^T f = w in closed form (12,), None when the contact points
     are nearly collinear (then the moment equations are degenerate).
 
