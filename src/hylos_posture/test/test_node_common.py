@@ -102,8 +102,11 @@ def test_lean_executor_runs_deferred_work_after_the_chain_and_serves_parameters(
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
     try:
+        # Every hop matched first (on a loaded machine a publisher of the chain could
+        # still be unmatched when its hop ran, and the chain stopped there).
         deadline = time.monotonic() + 5.0
-        while out_a.get_subscription_count() < 1 and time.monotonic() < deadline:
+        while min(p.get_subscription_count() for p in (out_a, out_b, out_c)) < 1 and \
+                time.monotonic() < deadline:
             time.sleep(0.01)
         out_a.publish(Empty())
         deadline = time.monotonic() + 5.0
