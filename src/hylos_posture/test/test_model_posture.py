@@ -245,27 +245,6 @@ def test_direct_kinematics_fast_path_equals_the_reference():
         assert estimate.iterations == iterations
 
 
-def test_direct_kinematics_from_the_last_plane_finds_the_same_fixed_point_sooner():
-    rng = np.random.default_rng(8)
-    saved = 0
-    for _ in range(300):
-        roll, pitch = rng.uniform(-0.5, 0.5, size=2)
-        alpha = np.array(GEOMETRY.alpha_nominal) + rng.uniform(-0.4, 0.4, size=4)
-        beta = np.array(GEOMETRY.beta_nominal) + rng.uniform(-0.4, 0.4, size=4)
-        gamma = rng.uniform(-0.8, 0.8, size=4)
-        cold = direct_kinematics(GEOMETRY, roll, pitch, alpha, beta, gamma)
-        # The last step's plane: a control period of motion away (0.01 rad/s).
-        previous = direct_kinematics(GEOMETRY, roll + 1e-4, pitch - 1e-4, alpha + 1e-4,
-                                     beta - 1e-4, gamma)
-        warm = direct_kinematics(GEOMETRY, roll, pitch, alpha, beta, gamma,
-                                 initial_normal=previous.plane_normal)
-        np.testing.assert_allclose(warm.posture, cold.posture, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(warm.plane_normal, cold.plane_normal, rtol=0, atol=1e-9)
-        assert warm.iterations <= cold.iterations
-        saved += cold.iterations - warm.iterations
-    assert saved >= 300     # at least one fixed-point step per estimate
-
-
 def test_average_contact_plane_equals_the_svd_fit():
     rng = np.random.default_rng(3)
     for spread in (1.0, 0.1, 1e-2, 1e-3, 1e-6):

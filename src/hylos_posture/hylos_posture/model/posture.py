@@ -161,16 +161,14 @@ class PostureEstimate:
 
 
 def direct_kinematics(geometry, roll, pitch, alpha, beta, gamma=None, *,
-                      max_iterations: int = 20, tolerance: float = 1e-10,
-                      initial_normal=None) -> PostureEstimate:
+                      max_iterations: int = 20, tolerance: float = 1e-10
+                      ) -> PostureEstimate:
     """pi from the inclinometer (roll, pitch) and the joint encoders (sec. 4.4).
 
     The rim contact points depend on the normals, which are taken as the average contact
-    plane's normal: a fixed point started from the gravity vertical R^T z_0 (or from
-    ``initial_normal``, a unit normal in base_link: the estimator starts each step from the
-    last one's plane, a step's motion away, and the fixed point is the same to the
-    tolerance), stopped when no component of the normal moves by more than tolerance; the
-    estimate is the plane of the contact points of that normal.
+    plane's normal: a fixed point started from the gravity vertical R^T z_0, stopped when
+    no component of the normal moves by more than tolerance; the estimate is the plane of
+    the contact points of that normal.
 
     This runs on every joint_states message, so it works on Python floats per leg (as
     :mod:`.inverse_velocity` does): r_i (eq. 20), y_i, the rim points p_i = r_i - r m_i
@@ -192,8 +190,6 @@ def direct_kinematics(geometry, roll, pitch, alpha, beta, gamma=None, *,
         axes.append((sg * sab, math.cos(g), -sg * cab))
     cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
     normal = (-sp, cp * sr, cp * cr)
-    if initial_normal is not None:
-        normal = tuple(validate_normals(initial_normal, normalise=True)[0].tolist())
     for iterations in range(1, max_iterations + 1):  # noqa: B007
         _, new_normal = _plane_fit(_rim_points(centres, axes, normal, radius))
         moved = max(abs(new_normal[0] - normal[0]), abs(new_normal[1] - normal[1]),

@@ -111,7 +111,6 @@ class StateEstimatorCore:
         the next estimate integrates nothing across the clock's jump."""
         self._stamp = None
         self._posture = None
-        self._plane_normal = None   # the last estimate's, where the next one starts
         self._posture_rate = np.zeros(7)
         self._dt = None
         self._world_velocity = np.zeros(3)
@@ -133,9 +132,7 @@ class StateEstimatorCore:
         base_link, ground on wheel)."""
         legs = joint_position.reshape(4, 4)
         alpha, beta, gamma = legs[:, 0], legs[:, 1], legs[:, 2]
-        estimate = direct_kinematics(self.geometry, roll, pitch, alpha, beta, gamma,
-                                     initial_normal=self._plane_normal)
-        self._plane_normal = estimate.plane_normal
+        estimate = direct_kinematics(self.geometry, roll, pitch, alpha, beta, gamma)
         posture = np.asarray(estimate.posture, dtype=float)
         dt = None if self._stamp is None else (stamp - self._stamp) * 1e-9
         self._dt = None if dt is None or dt > self.max_step else dt
