@@ -13,7 +13,14 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from hylos_bringup.campaign_file import campaign_dir, load_campaign, run_key, run_settings
+from hylos_bringup.campaign_file import (
+    campaign_dir,
+    load_campaign,
+    run_key,
+    run_settings,
+    scenario_document,
+)
+from hylos_bringup.scenario import scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 CAMPAIGN = ROOT / 'install' / 'hylos_bringup' / 'lib' / 'hylos_bringup' / 'campaign'
@@ -118,6 +125,7 @@ def test_ray_local_mode_in_a_network_namespace(tmp_path):
     ({'speeds': []}, 'speeds: empty list'),
     ({'colour': 'red'}, 'unknown keys colour'),
     ({'parameters': {'planner': {'speed': 1.0}}}, 'parameters: expected a mapping of node'),
+    ({'settle_time': -1.0}, 'settle_time: must be >= 0'),
 ])
 def test_a_bad_campaign_file_is_one_line_of_error(tmp_path, changes, reason):
     result = _run(_file(tmp_path, 'bad', **changes), '--output', tmp_path / 'out')
@@ -128,11 +136,23 @@ def test_a_bad_campaign_file_is_one_line_of_error(tmp_path, changes, reason):
     assert not (tmp_path / 'out').exists()
 
 
+def test_a_settle_time_judges_every_run_from_then_and_names_the_runs_apart(tmp_path):
+    plain = load_campaign(str(_file(tmp_path, 'plain')))
+    settled = load_campaign(str(_file(tmp_path, 'settled', settle_time=1.5)))
+    assert plain.settle_time == 0.0 and settled.settle_time == 1.5
+    plain_runs, settled_runs = run_settings(plain), run_settings(settled)
+    assert 'settle_time' not in plain_runs[0]     # the keys of older files stay as they were
+    assert {run_key(r) for r in plain_runs}.isdisjoint(run_key(r) for r in settled_runs)
+    scenario = scenario_from_dict('run', scenario_document(settled_runs[0]))
+    assert scenario.metrics.settle_time == 1.5
+    assert scenario_from_dict('run', scenario_document(plain_runs[0])).metrics.settle_time == 0
+
+
 def test_every_shipped_campaign_loads_by_name():
     """The files of config/campaigns are in the repository and valid (the README's
-    ``campaign standard``: 6 families x 5 levels x 3 seeds x 2 modes)."""
+    ``campaign standard``: 6 families x 5 levels x 3 seeds x 3 modes)."""
     names = sorted(path.stem for path in campaign_dir().glob('*.yaml'))
     assert 'standard' in names
     for name in names:
         assert load_campaign(name).size > 0, name
-    assert load_campaign('standard').size == 180
+    assert load_campaign('standard').size == 270

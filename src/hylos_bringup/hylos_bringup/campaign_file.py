@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from hylos_description.values import positive
+from hylos_description.values import finite, positive
 
 from hylos_bringup.config import config_path, resolve_named_file
 from hylos_bringup.scenario import (
@@ -30,8 +30,8 @@ from hylos_bringup.scenario import (
 TRANSPORTS = ('inprocess', 'ros')
 AXES = ('families', 'levels', 'seeds', 'speeds', 'posture_modes', 'trajectory_controllers')
 SETTLE = 1.0          # s simulated after the planned motion ends, to judge the stop
-_KEYS = {'description', *AXES, 'path_length', 'duration', 'transport', 'success',
-         'parameters'}
+_KEYS = {'description', *AXES, 'path_length', 'duration', 'settle_time', 'transport',
+         'success', 'parameters'}
 
 
 def campaign_dir() -> Path:
@@ -59,6 +59,7 @@ class Campaign:
     description: str = ''
     path_length: float = 1.6
     duration: float | None = None
+    settle_time: float = 0.0     # s: the scenario's metrics.settle_time (0: from the start)
     transport: str = 'inprocess'
     success: Success = field(default_factory=Success)
     parameters: dict = field(default_factory=dict)
@@ -121,6 +122,13 @@ def _positive(document: dict, key: str, default):
     return None if value is None else positive(value, key)
 
 
+def _non_negative(document: dict, key: str, default: float) -> float:
+    value = finite(document.get(key, default), key)
+    if value < 0.0:
+        raise ValueError(f'{key}: must be >= 0, got {value!r}')
+    return value
+
+
 def resolve_campaign_path(name_or_path: str) -> Path:
     """A campaign name from config/campaigns, or a path to a YAML file."""
     return resolve_named_file(name_or_path, campaign_dir(), 'campaign')
@@ -169,6 +177,7 @@ def campaign_from_dict(name: str, document) -> Campaign:
         if 'trajectory_controllers' in document else ('closed_loop',),
         path_length=_positive(document, 'path_length', 1.6),
         duration=_positive(document, 'duration', None),
+        settle_time=_non_negative(document, 'settle_time', 0.0),
         transport=_choice(TRANSPORTS)(document.get('transport', 'inprocess'), 'transport'),
         success=success, parameters={k: dict(v) for k, v in parameters.items()})
     # Build one scenario now, so that a wrong node parameter fails before any run starts.
@@ -184,10 +193,13 @@ def run_settings(campaign: Campaign) -> list[dict]:
             *(getattr(campaign, axis) for axis in AXES)):
         duration = campaign.duration or (trajectory_end_time(Trajectory(
             length=campaign.path_length, speed=speed)) + SETTLE)
-        runs.append({'family': family, 'level': level, 'seed': seed, 'speed': speed,
-                     'posture_mode': mode, 'trajectory_controller': controller,
-                     'path_length': campaign.path_length, 'duration': round(duration, 6),
-                     'transport': campaign.transport, 'parameters': campaign.parameters})
+        settings = {'family': family, 'level': level, 'seed': seed, 'speed': speed,
+                    'posture_mode': mode, 'trajectory_controller': controller,
+                    'path_length': campaign.path_length, 'duration': round(duration, 6),
+                    'transport': campaign.transport, 'parameters': campaign.parameters}
+        if campaign.settle_time:   # absent when 0: the runs of older files keep their keys
+            settings['settle_time'] = campaign.settle_time
+        runs.append(settings)
     return runs
 
 
@@ -218,5 +230,6 @@ def scenario_document(settings: dict) -> dict:
                        'speed': settings['speed'],
                        'controller': settings['trajectory_controller']},
         'posture': {'mode': settings['posture_mode']},
+        'metrics': {'settle_time': settings.get('settle_time', 0.0)},
         'parameters': settings['parameters'],
     }

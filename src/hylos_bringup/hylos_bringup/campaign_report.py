@@ -3,8 +3,9 @@ level, a text table and plots (docs/campaigns.md).
 
 The aggregate gives, over the seeds (and speeds, controllers) of a cell: the success
 rate; median and p95 of the max attitude error and of the path error (max cross-track);
-median and p5 of the minimum force-angle margin (smaller is worse, so its bad tail is
-the 5th percentile).
+median and p5 of the minimum force-angle margin over the whole run and of the stance
+margin, the same minimum over the steps on four wheels from the settle time (what a
+posture keeps; smaller is worse, so their bad tail is the 5th percentile).
 """
 
 import csv
@@ -23,7 +24,8 @@ GROUP = ('posture_mode', 'family', 'level')
 AGGREGATE_COLUMNS = (
     *GROUP, 'runs', 'success_rate', 'attitude_error_max_deg_median',
     'attitude_error_max_deg_p95', 'margin_min_deg_median', 'margin_min_deg_p5',
-    'path_error_max_m_median', 'path_error_max_m_p95', 'tipped_over', 'failed')
+    'stance_margin_min_deg_median', 'stance_margin_min_deg_p5', 'path_error_max_m_median',
+    'path_error_max_m_p95', 'tipped_over', 'failed')
 
 
 def summary_figures(summary: dict) -> dict:
@@ -74,6 +76,7 @@ def aggregate(rows: list[dict]) -> list[dict]:
         ok = [r for r in group if not r.get('error')]
         attitude = [attitude_error(r) for r in ok]
         margin = [r.get('stability_margin_min_deg', math.nan) for r in ok]
+        stance = [r.get('stance_margin_min_deg', math.nan) for r in ok]
         path = [r.get('cross_track_max_m', math.nan) for r in ok]
         out.append({
             **dict(zip(GROUP, key, strict=True)), 'runs': len(group),
@@ -82,6 +85,8 @@ def aggregate(rows: list[dict]) -> list[dict]:
             'attitude_error_max_deg_p95': _percentile(attitude, 95),
             'margin_min_deg_median': _percentile(margin, 50),
             'margin_min_deg_p5': _percentile(margin, 5),
+            'stance_margin_min_deg_median': _percentile(stance, 50),
+            'stance_margin_min_deg_p5': _percentile(stance, 5),
             'path_error_max_m_median': _percentile(path, 50),
             'path_error_max_m_p95': _percentile(path, 95),
             'tipped_over': sum(bool(r.get('tipped_over')) for r in ok),
@@ -92,7 +97,7 @@ def aggregate(rows: list[dict]) -> list[dict]:
 def format_table(cells: list[dict]) -> str:
     """The aggregate as a Markdown table (what the campaign prints and the README shows)."""
     header = ('mode', 'family', 'level', 'runs', 'success', 'att. err. med/p95 (deg)',
-              'margin med/p5 (deg)', 'path err. med/p95 (cm)')
+              'margin med/p5 (deg)', 'stance margin med/p5 (deg)', 'path err. med/p95 (cm)')
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     for c in cells:
         lines.append('| ' + ' | '.join((
@@ -100,6 +105,7 @@ def format_table(cells: list[dict]) -> str:
             f'{100 * c["success_rate"]:.0f} %',
             f'{c["attitude_error_max_deg_median"]:.1f} / {c["attitude_error_max_deg_p95"]:.1f}',
             f'{c["margin_min_deg_median"]:.1f} / {c["margin_min_deg_p5"]:.1f}',
+            f'{c["stance_margin_min_deg_median"]:.1f} / {c["stance_margin_min_deg_p5"]:.1f}',
             f'{100 * c["path_error_max_m_median"]:.1f} / '
             f'{100 * c["path_error_max_m_p95"]:.1f}')) + ' |')
     return '\n'.join(lines) + '\n'
