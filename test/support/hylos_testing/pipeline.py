@@ -21,6 +21,7 @@ import signal
 import time
 from pathlib import Path
 
+import numpy as np
 from hylos_bringup.reference_path import path_message
 from hylos_bringup.ros_env import lease_domain_id, node_process, ros_environment, stop_all
 from hylos_bringup.run_scenario import CONTROL_NODES, ros_arguments
@@ -113,6 +114,7 @@ class PipelineRig:
     def __exit__(self, *exc) -> None:
         import rclpy
         stop_all(list(self.processes.values()))
+        self.save_series()
         if self.context is not None:
             try:
                 self.executor.shutdown()
@@ -123,6 +125,15 @@ class PipelineRig:
         if self._lease is not None:
             self._lease.release()
             self._lease = None
+
+    def save_series(self) -> None:
+        """What the rig heard of the current bridge, for a look after a failure:
+        ``rig_series_<epoch>.npz`` in the log folder (ground truth as t, x, y, speed and
+        t, yaw; commands as epoch, t, max |wheel rate|)."""
+        np.savez_compressed(self.log_dir / f'rig_series_{self.epoch}.npz',
+                            truth=np.array(self.truth, dtype=float).reshape(-1, 4),
+                            yaw=np.array(self.yaw, dtype=float).reshape(-1, 2),
+                            commands=np.array(self.commands, dtype=float).reshape(-1, 3))
 
     # -- processes -------------------------------------------------------------------
 
@@ -176,6 +187,7 @@ class PipelineRig:
     def _on_clock(self, msg, info) -> None:
         t = msg.clock.sec + msg.clock.nanosec / NANO
         if t < self.sim - 0.5:    # a restarted bridge: its clock starts again
+            self.save_series()
             self.epoch += 1
             self.truth = []
             self.yaw = []
