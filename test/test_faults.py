@@ -19,7 +19,7 @@ pytestmark = [pytest.mark.closed_loop, pytest.mark.serial]
 
 STOPPED = 0.01        # m/s: the rover stands
 MOVING = 0.03         # m/s: it drives again
-TRACKING = 0.02       # m from the reference: back on the path
+TRACKING = 0.02       # m of the trajectory controller's tracking error: caught up
 # Sim seconds from the kill until the rover stands: the solver's 0.1 s posture_rate
 # time-out; its wait for the dead controller's cmd_vel (0.5 s wall, in real time the rover
 # drives on meanwhile), then 0.5 s until that cmd_vel is stale; the bridge's step time-out
@@ -37,9 +37,13 @@ DOWN = 0.5
 REALTIME_MARGIN = 0.5
 # Each outage leaves the rover behind its timed reference (0.2-0.9 m: the reference runs
 # on while the rover stands), which the closed loop makes up at its along-track gain
-# (1/s, about 4 s to 1 cm). The estimator's kill waits until the rover is back on the
-# path, so that the end of the run judges its re-anchoring alone, whatever the lags the
-# earlier outages left; the path leaves at least ESTIMATOR_MARGIN of sim time after it.
+# (1/s, about 4 s to 1 cm). The estimator's kill waits until the closed loop has caught
+# up (by the trajectory controller's own tracking error, on odometry), so that the end of
+# the run judges its re-anchoring alone, whatever the lags the earlier outages left; the
+# path leaves at least ESTIMATOR_MARGIN of sim time after it. Not by ground truth: the
+# catch-ups at up to 0.4 m/s slip the wheels, and the odometry came out 2.0-2.7 cm ahead
+# of the true position (rig_series_0.npz of a run), so a true 2 cm was reached late or,
+# once in CI, not before the path's end.
 # That kill came at 12.4 to 22.5 s of sim time in lock-step (each restart's wall time
 # runs the sim on by what the load makes of it; a 3 m path, ending at 31.5 s, was too
 # short once in CI): 4 m end at 41.5 s.
@@ -62,6 +66,15 @@ def _off_path(rig, reference) -> float:
     t, x, y, _ = rig.truth[-1]
     return math.hypot(x - float(np.interp(t, reference.t, reference.x)),
                       y - float(np.interp(t, reference.t, reference.y)))
+
+
+def _tracking_error(rig) -> float:
+    """The trajectory controller's newest tracking error (m, along and across); inf
+    before it published one."""
+    if not rig.tracking:
+        return math.inf
+    _, along, cross = rig.tracking[-1]
+    return math.hypot(along, cross)
 
 
 def _answered(rig, epoch: int) -> float:
@@ -110,10 +123,10 @@ def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
         for name in KILLED:
             rig.run_to(t, timeout=120.0)
             if name == 'state_estimator':
-                rig.spin_until(lambda: _off_path(rig, reference) <= TRACKING, 120.0,
-                               'back on the path before the kill of the estimator')
+                rig.spin_until(lambda: _tracking_error(rig) <= TRACKING, 120.0,
+                               'caught up before the kill of the estimator')
                 assert rig.sim <= reference.t[-1] - ESTIMATOR_MARGIN, rig.sim
-                estimator_kill = rig.sim
+                estimator_kill, truly_off = rig.sim, _off_path(rig, reference)
             figures[name] = _kill_and_restart(rig, name, mode)
             t = rig.sim + 1.0
         rig.run_to(scenario.duration, timeout=240.0)
@@ -140,6 +153,7 @@ def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     lines = [f'{name}: stopped in {stop:.2f} s, moving {back:.2f} s after the restart'
              for name, (stop, back) in figures.items()]
     print(f'\n{mode}: ' + '; '.join(lines) + f'; the estimator killed at {estimator_kill:.2f} s'
-          f' of sim time; end error {error * 100:.1f} cm; after the '
+          f' of sim time, {truly_off * 100:.1f} cm off the path by ground truth; end error '
+          f'{error * 100:.1f} cm; after the '
           f'bridge restart answered from {answered[0]:.2f} s of sim time, {after:.0%} of '
           f'the steps ({before:.0%} before)')

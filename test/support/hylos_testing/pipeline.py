@@ -64,6 +64,7 @@ class PipelineRig:
         self.commands = []        # (epoch, t, max |wheel rate|) of joint_commands
         self.yaw = []             # (t, yaw) of ground_truth/odom, this epoch
         self.steering = []        # (t, steering angles) of joint_commands
+        self.tracking = []        # (t, along-, cross-track m) of tracking_error, this epoch
         self.diagnostics = {}     # node name -> [(stamp s, DiagnosticStatus)]
         self._lease = None
         self.context = None
@@ -95,6 +96,7 @@ class PipelineRig:
             n.create_subscription(Clock, 'clock', self._on_clock, qos)
             n.create_subscription(Odometry, 'ground_truth/odom', self._on_truth, qos)
             n.create_subscription(JointState, 'joint_commands', self._on_command, qos)
+            n.create_subscription(JointState, 'tracking_error', self._on_tracking, qos)
             n.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics, qos)
             self._path_pub = n.create_publisher(Path, 'reference_path', 10)
             self._path = path_message(self.scenario)
@@ -129,11 +131,13 @@ class PipelineRig:
     def save_series(self) -> None:
         """What the rig heard of the current bridge, for a look after a failure:
         ``rig_series_<epoch>.npz`` in the log folder (ground truth as t, x, y, speed and
-        t, yaw; commands as epoch, t, max |wheel rate|)."""
+        t, yaw; commands as epoch, t, max |wheel rate|; the trajectory controller's
+        tracking error as t, along-track, cross-track)."""
         np.savez_compressed(self.log_dir / f'rig_series_{self.epoch}.npz',
                             truth=np.array(self.truth, dtype=float).reshape(-1, 4),
                             yaw=np.array(self.yaw, dtype=float).reshape(-1, 2),
-                            commands=np.array(self.commands, dtype=float).reshape(-1, 3))
+                            commands=np.array(self.commands, dtype=float).reshape(-1, 3),
+                            tracking=np.array(self.tracking, dtype=float).reshape(-1, 3))
 
     # -- processes -------------------------------------------------------------------
 
@@ -191,6 +195,7 @@ class PipelineRig:
             self.epoch += 1
             self.truth = []
             self.yaw = []
+            self.tracking = []
             self.published = []
             self.sim = t
         self.sim = max(self.sim, t)
@@ -211,6 +216,12 @@ class PipelineRig:
         self.commands.append((self.epoch, t, max(rates) if rates else math.nan))
         self.steering.append((t, [p for n, p in zip(msg.name, msg.position, strict=False)
                                   if n.endswith('steer')]))
+
+    def _on_tracking(self, msg) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        values = dict(zip(msg.name, msg.position, strict=False))
+        self.tracking.append((t, values.get('along_track', math.nan),
+                              values.get('cross_track', math.nan)))
 
     def _on_diagnostics(self, msg) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
