@@ -20,6 +20,7 @@ pytestmark = [pytest.mark.closed_loop, pytest.mark.serial]
 STOPPED = 0.01        # m/s: the rover stands
 MOVING = 0.03         # m/s: it drives again
 TRACKING = 0.02       # m of the trajectory controller's tracking error: caught up
+FRESH = 0.2           # sim s: a tracking error at most this old is the current one
 # Sim seconds from the kill until the rover stands: the solver's 0.1 s posture_rate
 # time-out; its wait for the dead controller's cmd_vel (0.5 s wall, in real time the rover
 # drives on meanwhile), then 0.5 s until that cmd_vel is stale; the bridge's step time-out
@@ -69,9 +70,11 @@ def _off_path(rig, reference) -> float:
 
 
 def _tracking_error(rig) -> float:
-    """The trajectory controller's newest tracking error (m, along and across); inf
-    before it published one."""
-    if not rig.tracking:
+    """The trajectory controller's newest tracking error (m, along and across); inf while
+    it publishes none, or none within FRESH of the newest clock: while a node is down or
+    restarting the controller is silent, and its last error (1.99 cm once, the rover
+    standing) is no sign of having caught up."""
+    if not rig.tracking or rig.tracking[-1][0] < rig.sim - FRESH:
         return math.inf
     _, along, cross = rig.tracking[-1]
     return math.hypot(along, cross)

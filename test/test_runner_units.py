@@ -11,7 +11,7 @@ import yaml
 from geometry_msgs.msg import WrenchStamped
 from hylos_bringup.bag import BagWriter, bag_topics, read_bag, write_metadata
 from hylos_bringup.messages import full_definition
-from hylos_bringup.recorder import opens_with_stamp, stamp_of
+from hylos_bringup.recorder import first_element_stamp, opens_with_stamp, stamp_of, stamp_reader
 from hylos_bringup.scenario import load_scenario, reference_trajectory
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
@@ -375,6 +375,19 @@ def test_the_recorder_reads_the_opening_stamp_of_the_serialized_bytes():
         == 3_000_000_007
     assert opens_with_stamp(Odometry) and opens_with_stamp(Clock)
     assert not opens_with_stamp(String)
+    # /tf: a sequence of stamped transforms, read by its first element's stamp.
+    from geometry_msgs.msg import TransformStamped
+
+    from tf2_msgs.msg import TFMessage
+    transforms = TFMessage()
+    for sec in (4, 9):
+        transform = TransformStamped()
+        transform.header.stamp.sec, transform.header.stamp.nanosec = sec, 250
+        transform.header.frame_id = 'odom'
+        transforms.transforms.append(transform)
+    assert stamp_reader(TFMessage) is first_element_stamp
+    assert first_element_stamp(serialize_message(transforms)) == 4_000_000_250
+    assert first_element_stamp(serialize_message(TFMessage())) == -1
 
 
 # --- process stop ----------------------------------------------------------------------

@@ -134,12 +134,12 @@ def solver_counts(rig, key: str) -> list:
 
 
 def count_between(series: list, t0: float, t1: float) -> int:
-    """How much a cumulative count of ``series`` grew from its last report before t0 to
-    its first report after t1 (the reports come once per diagnostics period)."""
-    before = [n for t, n in series if t <= t0]
-    after = [n for t, n in series if t >= t1]
-    return (after[0] if after else max((n for _, n in series), default=0)) - (
-        before[-1] if before else 0)
+    """How much a cumulative count of ``series`` grew between its last reports at or
+    before t0 and t1 (they come once per diagnostics period, 1 s: a later one could count
+    the steps after the plan, where cmd_vel goes stale once the publisher has left)."""
+    def at(t):
+        return ([n for s, n in series if s <= t] or [0])[-1]
+    return at(t1) - at(t0)
 
 
 def drive(mode: str, folder: Path, plan: list) -> dict:

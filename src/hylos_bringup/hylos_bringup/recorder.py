@@ -41,17 +41,42 @@ def stamp_of(data: bytes) -> int:
     return sec * 1_000_000_000 + int.from_bytes(data[8:12], order)
 
 
-def opens_with_stamp(cls) -> bool:
-    """Whether messages of ``cls`` open with a stamp :func:`stamp_of` can read."""
+def first_element_stamp(data: bytes) -> int:
+    """The opening stamp (ns) of the first element of a CDR message whose first field is a
+    sequence of stamped messages (tf2_msgs/TFMessage): after the encapsulation header and
+    the uint32 length; -1 for an empty sequence."""
+    order = 'little' if data[1] & 1 else 'big'
+    if int.from_bytes(data[4:8], order) == 0:
+        return -1
+    sec = int.from_bytes(data[8:12], order, signed=True)
+    return sec * 1_000_000_000 + int.from_bytes(data[12:16], order)
+
+
+def stamp_reader(cls) -> Callable[[bytes], int] | None:
+    """How to read the opening stamp of ``cls``'s messages: :func:`stamp_of` for a message
+    that opens with a Header or a Time, :func:`first_element_stamp` for one that opens
+    with a sequence of such messages (the TF topics); None for any other."""
     first = next(iter(cls.get_fields_and_field_types().values()), None)
-    return first in ('std_msgs/Header', 'builtin_interfaces/Time')
+    if first in ('std_msgs/Header', 'builtin_interfaces/Time'):
+        return stamp_of
+    if first and first.startswith('sequence<') and '/' in first:
+        element = message_class(first[len('sequence<'):].split(',')[0].rstrip('>'))
+        if stamp_reader(element) is stamp_of:
+            return first_element_stamp
+    return None
+
+
+def opens_with_stamp(cls) -> bool:
+    """Whether messages of ``cls`` open with a stamp :func:`stamp_reader` can read."""
+    return stamp_reader(cls) is not None
 
 
 class TopicRecorder:
     """Subscribes ``node`` to every topic it can decode and writes each message to ``bag``.
 
     ``on_clock(t_ns)`` is called with each simulated time received on ``clock``.
-    ``last_stamps`` holds, per topic that opens with a stamp, the newest stamp received.
+    ``last_stamps`` holds, per topic that opens with a stamp (or a sequence of stamped
+    messages: /tf), the newest stamp received.
     """
 
     def __init__(self, node: Node, bag: BagWriter,
@@ -81,7 +106,7 @@ class TopicRecorder:
         is_clock = name.rsplit('/', 1)[-1] == 'clock' and type_name.endswith('Clock')
         self.counts[name] = 0
         self._subscriptions[name] = self.node.create_subscription(
-            cls, name, self._recorder_of(name, is_clock, opens_with_stamp(cls)), qos, raw=True)
+            cls, name, self._recorder_of(name, is_clock, stamp_reader(cls)), qos, raw=True)
         return True
 
     def resolve(self, topic: str) -> str:
@@ -92,12 +117,12 @@ class TopicRecorder:
         subscription = self._subscriptions.get(self.resolve(topic))
         return subscription.get_publisher_count() if subscription is not None else 0
 
-    def _recorder_of(self, name: str, is_clock: bool, stamped: bool):
+    def _recorder_of(self, name: str, is_clock: bool, stamp: Callable[[bytes], int] | None):
         # Two arguments: rclpy then passes the message info with the publisher's send time.
         def record(data: bytes, info) -> None:
             self._record(name, data, is_clock, info.get('source_timestamp', 0))
-            if stamped:
-                self.last_stamps[name] = max(self.last_stamps.get(name, -1), stamp_of(data))
+            if stamp is not None:
+                self.last_stamps[name] = max(self.last_stamps.get(name, -1), stamp(data))
         return record
 
     def discover(self) -> list[str]:

@@ -95,8 +95,14 @@ def test_lean_executor_runs_deferred_work_after_the_chain_and_serves_parameters(
     second.create_subscription(Empty, 'a', on_a, QOS)
     second.create_subscription(Empty, 'c', lambda _: order.append('c'), QOS)
     ticks = []
-    first.create_timer(0.01, lambda: ticks.append(1))
+    first.create_timer(0.05, lambda: ticks.append(1))
     executor = SuiteExecutor(context=context)
+    # The mechanism, not DDS's latency: each hop reaches the wait set through DDS, and on
+    # a loaded machine one took longer than the 1 ms grace (the deferred job ran before
+    # 'c' in CI), which costs the nodes nothing (the estimator runs its deferred odometry
+    # before the next estimate anyway) but makes the order a race. A 20 ms grace, within
+    # the timer's 50 ms period (the executor must find 20 ms with nothing to do).
+    executor.IDLE_GRACE = 0.02
     executor.add_node(first)
     executor.add_node(second)
     thread = threading.Thread(target=executor.spin, daemon=True)
@@ -113,6 +119,9 @@ def test_lean_executor_runs_deferred_work_after_the_chain_and_serves_parameters(
         while 'deferred' not in order and time.monotonic() < deadline:
             time.sleep(0.01)
         assert order == ['a', 'b', 'c', 'deferred']
+        deadline = time.monotonic() + 5.0
+        while not ticks and time.monotonic() < deadline:
+            time.sleep(0.01)
         assert ticks
         client_context = Context()
         rclpy.init(context=client_context)
