@@ -11,7 +11,7 @@ import yaml
 from geometry_msgs.msg import WrenchStamped
 from hylos_bringup.bag import BagWriter, bag_topics, read_bag, write_metadata
 from hylos_bringup.messages import full_definition
-from hylos_bringup.recorder import first_element_stamp, opens_with_stamp, stamp_of, stamp_reader
+from hylos_bringup.recorder import first_element_stamp, stamp_of, stamp_reader
 from hylos_bringup.scenario import load_scenario, reference_trajectory
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
@@ -373,8 +373,8 @@ def test_the_recorder_reads_the_opening_stamp_of_the_serialized_bytes():
     # big-endian CDR: representation identifier 0x0000
     assert stamp_of(b'\x00\x00\x00\x00' + (3).to_bytes(4, 'big') + (7).to_bytes(4, 'big')) \
         == 3_000_000_007
-    assert opens_with_stamp(Odometry) and opens_with_stamp(Clock)
-    assert not opens_with_stamp(String)
+    assert stamp_reader(Odometry) is stamp_of and stamp_reader(Clock) is stamp_of
+    assert stamp_reader(String) is None
     # /tf: a sequence of stamped transforms, read by its first element's stamp.
     from geometry_msgs.msg import TransformStamped
 

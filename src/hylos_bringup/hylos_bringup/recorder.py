@@ -66,11 +66,6 @@ def stamp_reader(cls) -> Callable[[bytes], int] | None:
     return None
 
 
-def opens_with_stamp(cls) -> bool:
-    """Whether messages of ``cls`` open with a stamp :func:`stamp_reader` can read."""
-    return stamp_reader(cls) is not None
-
-
 class TopicRecorder:
     """Subscribes ``node`` to every topic it can decode and writes each message to ``bag``.
 
