@@ -51,6 +51,12 @@ def rig(tmp_path_factory):
         # Stamp time starts on the wall clock and then advances 10 ms a step, whatever the
         # load: a jump longer than posture_rate_timeout would (rightly) stop the rover.
         rig.next_stamp()
+        # So on a loaded machine, with round trips over 10 ms, the stamps fall behind the
+        # wall clock, which the solver's sensor watchdog (0.1 s of its node clock) took for
+        # stale sensors in CI, 60 steps into a run. The watchdog has its own test
+        # (test_nodes_solver.py); here it waits 5 s.
+        assert rig.set_parameters('inverse_velocity_solver', [
+            Parameter('sensor_timeout', value=5.0)])[0].successful, rig.log_tails()
         # Matched on both ends of every topic: our cmd_vel reaches the solver.
         deadline = time.monotonic() + 20.0
         while True:
