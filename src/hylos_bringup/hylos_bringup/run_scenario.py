@@ -391,7 +391,8 @@ def _wait_for_last_step(executor, processes, recorder, end_time: float) -> None:
     # /tf too once it is recorded (the bridge's link tree and the estimator's odom ->
     # base_link share it, two messages a step: on a loaded machine its queue fell 0.3 s
     # behind the others, and the bag lost its end).
-    topics += [t for t in ('/tf',) if t in recorder.last_stamps]
+    if '/tf' in recorder.last_stamps:
+        topics.append('/tf')
 
     def behind() -> list[str]:
         return [t for t in topics if recorder.last_stamps.get(t, -1) < end_ns]

@@ -35,6 +35,11 @@ NANO = 1_000_000_000
 PATH_PERIOD = 1.0    # wall s between repeats of the path (publish_path's period)
 
 
+def _seconds(stamp) -> float:
+    """A builtin_interfaces/Time in seconds, as the rig keeps its series."""
+    return stamp.sec + stamp.nanosec / NANO
+
+
 def straight_scenario(length: float = 1.0, speed: float = 0.1, duration: float = 20.0,
                       start_time: float = 1.0, sensors: str = 'noisy'):
     """Flat ground, a straight closed-loop path, nominal posture."""
@@ -189,7 +194,7 @@ class PipelineRig:
     # -- observation -----------------------------------------------------------------
 
     def _on_clock(self, msg, info) -> None:
-        t = msg.clock.sec + msg.clock.nanosec / NANO
+        t = _seconds(msg.clock)
         if t < self.sim - 0.5:    # a restarted bridge: its clock starts again
             self.save_series()
             self.epoch += 1
@@ -202,7 +207,7 @@ class PipelineRig:
         self.published.append((info['source_timestamp'], t))
 
     def _on_truth(self, msg) -> None:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        t = _seconds(msg.header.stamp)
         p, v = msg.pose.pose.position, msg.twist.twist.linear
         self.truth.append((t, p.x, p.y, math.hypot(v.x, v.y)))
         q = msg.pose.pose.orientation
@@ -210,7 +215,7 @@ class PipelineRig:
                                        1.0 - 2.0 * (q.y * q.y + q.z * q.z))))
 
     def _on_command(self, msg) -> None:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        t = _seconds(msg.header.stamp)
         rates = [abs(v) for n, v in zip(msg.name, msg.velocity, strict=False)
                  if n.endswith('wheel')]
         self.commands.append((self.epoch, t, max(rates) if rates else math.nan))
@@ -218,13 +223,13 @@ class PipelineRig:
                                   if n.endswith('steer')]))
 
     def _on_tracking(self, msg) -> None:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        t = _seconds(msg.header.stamp)
         values = dict(zip(msg.name, msg.position, strict=False))
         self.tracking.append((t, values.get('along_track', math.nan),
                               values.get('cross_track', math.nan)))
 
     def _on_diagnostics(self, msg) -> None:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec / NANO
+        t = _seconds(msg.header.stamp)
         for status in msg.status:
             self.diagnostics.setdefault(status.name, []).append((t, status))
 
