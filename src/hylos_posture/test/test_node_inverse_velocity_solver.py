@@ -134,20 +134,51 @@ def test_cmd_vel_sync_a_burst_never_makes_a_step_wait():
 
 
 def test_cmd_vel_sync_teleop_at_start_up_waits_only_on_the_sim_time_t0_answer():
-    """On sim time from 0 a zero stamp in the first steps may be the in-step source's
-    repeat of its t_0 answer: ignored, not teleop; after that it is teleop's."""
+    """On sim time from 0 a zero stamp up to the solve of t_2 may be the in-step source's
+    answer to t_0, once for each t_0 received: a repeat is ignored, not teleop; a zero
+    stamp beyond that count is teleop's and ends the wait of t_2."""
     sync = CmdVelSync()
     sync.sensor(0)
-    assert sync.receive(0, np.array([0.1, 0.0, 0.0])) == 0 and sync.is_answer(0)
+    assert sync.receive(0, np.array([0.1, 0.0, 0.0])) == 0
     sync.sensor(10 * MS)
-    assert sync.receive(0, np.array([0.9, 0.0, 0.0])) == 0          # a repeat: ignored
+    assert not sync.is_answer(0)                  # t_0 was received once, and answered
+    assert sync.receive(0, np.array([0.9, 0.0, 0.0])) == 10 * MS    # teleop's
     np.testing.assert_array_equal(sync.select(10 * MS, 0, lambda: True).cmd_vel,
                                   [0.1, 0.0, 0.0])
+    sync.sensor(20 * MS)
+    assert sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel is not None   # no wait
+    sync = CmdVelSync()
+    sync.sensor(0)
+    sync.receive(0, np.array([0.1, 0.0, 0.0]))
+    sync.sensor(10 * MS)
     sync.sensor(20 * MS)
     assert sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel is None   # waits for t_1
     sync.receive(0, np.array([0.2, 0.0, 0.0]))     # teleop: the wait ends, no time-out
     assert not sync.in_step and not sync.waiting and sync.wait_timeouts == 0
     assert sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel is not None
+
+
+def test_cmd_vel_sync_a_late_repeat_of_the_t0_answer_is_not_teleop():
+    """Under load the start-up hold republished t_0, and the trajectory controller's
+    answer to that repeat reached the solver while t_2 waited for the answer to t_1: it
+    was taken as teleop, filed at t_2, and the answer to t_1 after it was rejected as out
+    of order (the run differed from the same run in process)."""
+    sync = CmdVelSync()
+    sync.sensor(0)
+    sync.sensor(0)                                  # the hold's repeat of t_0
+    sync.receive(0, np.array([0.1, 0.0, 0.0]))
+    sync.sensor(10 * MS)
+    assert sync.select(10 * MS, 0, lambda: True).cmd_vel is not None
+    sync.sensor(20 * MS)
+    assert sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel is None   # waits for t_1
+    assert sync.receive(0, np.array([0.1, 0.0, 0.0])) == 0    # the repeat: ignored
+    assert sync.in_step and sync.waiting and sync.teleop_received == 0
+    assert sync.receive(10 * MS, np.array([0.2, 0.0, 0.0])) == 10 * MS
+    np.testing.assert_array_equal(sync.select(20 * MS, 10 * MS, lambda: True).cmd_vel,
+                                  [0.2, 0.0, 0.0])
+    assert sync.in_step and sync.wait_timeouts == 0
+    sync.sensor(30 * MS)
+    assert not sync.is_answer(0)                    # past t_2: teleop's
 
 
 def test_cmd_vel_sync_an_answer_wins_over_teleop_of_its_step():

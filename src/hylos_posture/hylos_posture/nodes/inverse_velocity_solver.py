@@ -400,6 +400,8 @@ class CmdVelSync:
         self._answers = deque(maxlen=SENSOR_STAMPS)   # stamps answered by a cmd_vel
         self._teleop_stamp = None   # where the newest teleop command is filed
         self._hits = 0
+        self._zero_sensors = 0      # joint_states stamped 0 (t_0 and its repeats) received
+        self._zero_answers = 0      # zero-stamped cmd_vel taken as their answers
 
     def restart(self) -> None:
         """Start again as at start-up (the clock went back), keeping the settings and the
@@ -408,7 +410,10 @@ class CmdVelSync:
         self.in_step = True
         self.waiting = False
         self.first_sensor = self.newest_sensor = None
-        self._hits = 0
+        self._sensors.clear()
+        self._answers.clear()
+        self._teleop_stamp = None
+        self._hits = self._zero_sensors = self._zero_answers = 0
 
     def sensor(self, stamp: int) -> None:
         """Note a joint_states stamp (a teleop cmd_vel counts as received then)."""
@@ -417,23 +422,28 @@ class CmdVelSync:
         if self.newest_sensor != stamp:
             self._sensors.append(stamp)
         self.newest_sensor = stamp
+        self._zero_sensors += stamp == 0
 
     def is_answer(self, stamp: int) -> bool:
         """Whether a cmd_vel stamped ``stamp`` answers a step: stamped like a recent
         joint_states or a little ahead of the newest (a step whose sensors are still on
         their way; at most ``timeout``), or any stamp before the first joint_states
-        (nothing to tell teleop by yet). A zero stamp answers t_0 on sim time from 0 only
-        in the first steps while the source is in step (its start-up repeats, which may
-        arrive after the sensors of t_1, are repeats of the t_0 answer: ignored)."""
+        (nothing to tell teleop by yet). On sim time from 0 a zero stamp answers t_0 while
+        the source is in step, up to the solve of t_2 (which waits for the answer of t_1,
+        sent after every answer of t_0), and at most once for each t_0 joint_states
+        received (the start-up hold republishes t_0, and each is answered; such repeats,
+        late under load, are ignored); any other zero stamp is teleop's."""
         if self.first_sensor is None:
             return stamp != 0
         if stamp == 0:
-            return self.in_step and self.first_sensor == 0 and len(self._sensors) < 3
+            return (self.in_step and self.first_sensor == 0 and len(self._sensors) <= 3
+                    and self._zero_answers < self._zero_sensors)
         return stamp in self._sensors or 0 < stamp - self.newest_sensor <= self.timeout
 
     def receive(self, stamp: int, value: np.ndarray) -> int | None:
         """Store a cmd_vel; the stamp it is filed under, None when out of order."""
         if self.is_answer(stamp):
+            self._zero_answers += stamp == 0
             if stamp == self._teleop_stamp:
                 self._drop_teleop()   # an answer wins over teleop filed at its stamp
             if not self.buffer.add(stamp, value):
