@@ -12,7 +12,13 @@ import math
 import numpy as np
 import pytest
 from hylos_bringup.scenario import reference_trajectory
-from hylos_testing.pipeline import PipelineRig, straight_scenario
+from hylos_testing.pipeline import (
+    PipelineRig,
+    capacity_text,
+    cpu_per_sim_second,
+    keeps_real_time,
+    straight_scenario,
+)
 
 # Kill times are read on the bridge's clock in real time too: alone on the cores (serial).
 pytestmark = [pytest.mark.closed_loop, pytest.mark.serial]
@@ -55,6 +61,7 @@ ESTIMATOR_MARGIN = 10.0
 # newest clock heard (the answers of the last steps may still be on their way).
 ANSWER_WINDOW, ANSWER_LAG = 2.0, 0.5
 STEP = 0.01          # s, the control period
+CPU_WINDOW = (1.0, 3.0)   # sim s: the rig's CPU demand, before the first kill
 
 
 def _end_error(rig, reference) -> float:
@@ -104,13 +111,7 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
     return stop, rig.moving_again(restarted, MOVING)
 
 
-# issue 11 open in real time: on a loaded machine (load 5-12 on 2 cores) the real-time
-# pipeline falls behind wall pace, the solver stops on a stale posture_rate again and again
-# and the standing rover stutters (true speed up to 0.3 m/s, sideways too): after the
-# trajectory controller's kill its speed went above 1 cm/s again within the 2.5 s watched.
-@pytest.mark.parametrize('mode', ['lockstep', pytest.param('realtime', marks=pytest.mark.xfail(
-    reason='issue 11: in real time on a loaded machine the standing rover stutters (true '
-           'speed up to 0.3 m/s): the stop after a kill is not held'))])
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
 def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     # Exact sensors: with the default sensor noise the rover stops as soon (0.55 s after
     # the trajectory controller's kill, measured), but standing it dithers at up to
@@ -119,44 +120,67 @@ def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     # 3 lock-step runs. A dead band for a standing rover is open (issue 8 item 5).
     scenario = straight_scenario(length=PATH_LENGTH, speed=PATH_SPEED, duration=DURATION,
                                  sensors='exact')
+    with PipelineRig(scenario, tmp_path, mode=mode) as rig:
+        marks = []
+        for t in CPU_WINDOW:
+            rig.run_to(t, timeout=120.0)
+            marks.append(rig.cpu_mark())
+        demand = cpu_per_sim_second(*marks)
+        print(f'\n{mode}: {capacity_text(demand)}')
+        try:
+            report = _kill_each_in_turn(rig, scenario, mode)
+        except (AssertionError, TimeoutError) as error:
+            # In real time the stops hold only where the cores run the rig at wall pace:
+            # elsewhere the pipeline falls behind, the solver stops on a stale
+            # posture_rate again and again and the standing rover stutters (true speed up
+            # to 0.3 m/s, measured at load 5-12 on 2 cores): an expected failure, with
+            # the measured demand.
+            if mode == 'realtime' and not keeps_real_time(demand):
+                pytest.xfail(f'issue 11: {capacity_text(demand)}: {str(error)[:300]}')
+            raise
+    print(f'{mode}: {report}')
+
+
+def _kill_each_in_turn(rig, scenario, mode) -> str:
+    """Kill and restart each control node in turn, then the bridge, asserting each
+    outcome; the measured figures."""
     reference = reference_trajectory(scenario)
     figures = {}
-    with PipelineRig(scenario, tmp_path, mode=mode) as rig:
-        t = 3.0
-        for name in KILLED:
-            rig.run_to(t, timeout=120.0)
-            if name == 'state_estimator':
-                rig.spin_until(lambda: _tracking_error(rig) <= TRACKING, 120.0,
-                               'caught up before the kill of the estimator')
-                assert rig.sim <= reference.t[-1] - ESTIMATOR_MARGIN, rig.sim
-                estimator_kill, truly_off = rig.sim, _off_path(rig, reference)
-            figures[name] = _kill_and_restart(rig, name, mode)
-            t = rig.sim + 1.0
-        rig.run_to(scenario.duration, timeout=240.0)
-        error = _end_error(rig, reference)
-        # The estimator's restart: a jump of the odometry, re-anchored, no run-away.
-        jumps = [s for _, s in rig.diagnostics.get('trajectory_controller', [])
-                 if any(kv.key == 'odometry_jump.total' for kv in s.values)]
-        assert jumps, rig.log_tails()
-        assert error <= 0.05, error
-        before = _answered(rig, 0)
-        # The bridge's restart: its clock starts again at 0; every node resets its
-        # time-dependent state and the pipeline answers within 1 s of sim time.
-        rig.kill('sim_bridge')
-        rig.spin_for(1.0)
-        rig.restart('sim_bridge')
-        rig.spin_until(lambda: rig.epoch == 1 and rig.sim >= ANSWER_WINDOW + ANSWER_LAG,
-                       120.0, 'sim time after the bridge restart')
-        answered = sorted(t for epoch, t, _ in rig.commands if epoch == 1)
-        assert answered and answered[0] <= 1.0, answered[:5]
-        # Every step in lock-step; in real time on a loaded machine some answers come too
-        # late for their step: as many as before the restart.
-        after = _answered(rig, 1)
-        assert after >= (0.9 if mode == 'lockstep' else 0.8 * before), (after, before)
+    t = CPU_WINDOW[-1]
+    for name in KILLED:
+        rig.run_to(t, timeout=120.0)
+        if name == 'state_estimator':
+            rig.spin_until(lambda: _tracking_error(rig) <= TRACKING, 120.0,
+                           'caught up before the kill of the estimator')
+            assert rig.sim <= reference.t[-1] - ESTIMATOR_MARGIN, rig.sim
+            estimator_kill, truly_off = rig.sim, _off_path(rig, reference)
+        figures[name] = _kill_and_restart(rig, name, mode)
+        t = rig.sim + 1.0
+    rig.run_to(scenario.duration, timeout=240.0)
+    error = _end_error(rig, reference)
+    # The estimator's restart: a jump of the odometry, re-anchored, no run-away.
+    jumps = [s for _, s in rig.diagnostics.get('trajectory_controller', [])
+             if any(kv.key == 'odometry_jump.total' for kv in s.values)]
+    assert jumps, rig.log_tails()
+    assert error <= 0.05, error
+    before = _answered(rig, 0)
+    # The bridge's restart: its clock starts again at 0; every node resets its
+    # time-dependent state and the pipeline answers within 1 s of sim time.
+    rig.kill('sim_bridge')
+    rig.spin_for(1.0)
+    rig.restart('sim_bridge')
+    rig.spin_until(lambda: rig.epoch == 1 and rig.sim >= ANSWER_WINDOW + ANSWER_LAG,
+                   120.0, 'sim time after the bridge restart')
+    answered = sorted(t for epoch, t, _ in rig.commands if epoch == 1)
+    assert answered and answered[0] <= 1.0, answered[:5]
+    # Every step in lock-step; in real time on a loaded machine some answers come too
+    # late for their step: as many as before the restart.
+    after = _answered(rig, 1)
+    assert after >= (0.9 if mode == 'lockstep' else 0.8 * before), (after, before)
     lines = [f'{name}: stopped in {stop:.2f} s, moving {back:.2f} s after the restart'
              for name, (stop, back) in figures.items()]
-    print(f'\n{mode}: ' + '; '.join(lines) + f'; the estimator killed at {estimator_kill:.2f} s'
-          f' of sim time, {truly_off * 100:.1f} cm off the path by ground truth; end error '
-          f'{error * 100:.1f} cm; after the '
-          f'bridge restart answered from {answered[0]:.2f} s of sim time, {after:.0%} of '
-          f'the steps ({before:.0%} before)')
+    return ('; '.join(lines) + f'; the estimator killed at {estimator_kill:.2f} s of sim '
+            f'time, {truly_off * 100:.1f} cm off the path by ground truth; end error '
+            f'{error * 100:.1f} cm; after the bridge restart answered from '
+            f'{answered[0]:.2f} s of sim time, {after:.0%} of the steps ({before:.0%} '
+            'before)')

@@ -42,8 +42,9 @@ def test_extension_time_is_the_leg_at_its_rate_limit():
 # about that diagonal like an inverted pendulum (time constant sqrt(h / g), about 0.17 s)
 # while the leg extends. The run is chaotic there: |roll| 0.53 deg on one machine and
 # 7.28 deg on another (bound 3, ROS and in-process identical on each), a wheel unloaded
-# 0.55 to 0.62 s (bound 0.58), the force-angle margin down to -0.99 deg.
-STEP_DOWN_OPEN = pytest.mark.xfail(strict=True, reason='issue 8 item 2: step_down |roll| '
+# 0.55 to 0.62 s (bound 0.58), the force-angle margin down to -0.99 deg. Not strict: on
+# a machine whose rounding gives the 0.53 deg run the case may pass, by chance.
+STEP_DOWN_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 2: step_down |roll| '
                                    'up to 7.3 deg, unloaded up to 0.62 s: over the bounds')
 
 

@@ -24,23 +24,32 @@ from pathlib import Path
 import pytest
 from hylos_bringup.ros_env import NodeProcess
 from hylos_bringup.scenario import scenario_from_dict
-from hylos_testing.pipeline import PipelineRig
+from hylos_testing.pipeline import (
+    PipelineRig,
+    capacity_text,
+    cpu_per_sim_second,
+    keeps_real_time,
+)
 
 CRAB_SPEED, TURN_RATE = 0.05, 0.3
 FORWARD_SPEED = 0.05   # m/s from the start of each phase: every crab starts straight
 FORWARD_TIME, REST_TIME = 0.5, 0.5
-# s of crab and of spot turn per bridge mode. Each change of mode costs 0.2-0.27 s of its
-# manoeuvre while the wheels re-steer at 4 rad/s (rolling at v cos e, model.locomotion):
-# 95 % with margin takes the issue's 8 s (96.6-97.5 % in lock-step, docs/teleop.md). In
-# real time the figures are not asserted (below), so its run keeps to 2.5 s.
-MANOEUVRE = {'lockstep': 8.0, 'realtime': 2.5}
+# s of crab and of spot turn. Each change of mode costs 0.2-0.27 s of its manoeuvre while
+# the wheels re-steer at 4 rad/s (rolling at v cos e, model.locomotion): 95 % with margin
+# takes the issue's 8 s (96.6-97.5 % in lock-step, docs/teleop.md).
+MANOEUVRE = 8.0
 STEADY_MARGIN = 0.2   # s
 REST_STOP = 0.1       # s into a rest: the rover stands (it stops within 0.05 s)
 RATES = (20.0, 1000.0)
 # The real-time rig must keep wall pace (its cmd_vel waits are asserted): alone on the
-# cores (serial); the lock-step one runs beside other tests, its figures are its own.
+# cores (serial); the lock-step one runs beside other tests, its figures are its own. The
+# real-time figures are asserted where the machine has the cores to run the rig at wall
+# pace (hylos_testing.pipeline.keeps_real_time, measured over the run); elsewhere the
+# nodes fall behind the bridge, each command takes effect late and the solver stops on a
+# stale posture_rate (its 0.1 s rule): an expected failure, with the measured demand.
 MODES = ('lockstep', pytest.param('realtime', marks=pytest.mark.serial))
 TELEOP_NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
+CPU_WINDOW = (2.0, 12.0)   # sim s: the rig's CPU demand, past the start-up, in the plan
 SUPPORT = Path(__file__).resolve().parent / 'support'
 
 
@@ -144,7 +153,8 @@ def count_between(series: list, t0: float, t1: float) -> int:
 
 def drive(mode: str, folder: Path, plan: list) -> dict:
     """One rig in bridge ``mode`` driven through ``plan`` (phases of :func:`segments`) by
-    the teleop process: {phase index: figures, 'wait_timeouts': n}."""
+    the teleop process: {phase index: figures, 'wait_timeouts': n, 'cpu_per_sim_s': the
+    rig's CPU demand over CPU_WINDOW}."""
     duration = sum(s[0] for phase in plan for s in phase['segments']) + 10.0
     scenario = scenario_from_dict('teleop', {
         'duration': duration, 'seed': 1, 'terrain': {'type': 'flat'},
@@ -152,6 +162,10 @@ def drive(mode: str, folder: Path, plan: list) -> dict:
     with PipelineRig(scenario, folder, mode=mode, nodes=TELEOP_NODES) as rig:
         teleop = teleop_process(rig, plan)
         try:
+            marks = []
+            for t in CPU_WINDOW:
+                rig.spin_until(lambda t=t: rig.sim >= t or not teleop.running, 120.0)
+                marks.append(rig.cpu_mark(teleop))
             rig.spin_until(lambda: not teleop.running, duration * 8 + 60,
                            'the teleop plan driven')
         finally:
@@ -172,6 +186,7 @@ def drive(mode: str, folder: Path, plan: list) -> dict:
                            phase[4][0])}
         runs['wait_timeouts'] = max(
             (n for _, n in solver_counts(rig, 'cmd_vel_wait_timeouts')), default=0)
+    runs['cpu_per_sim_s'] = cpu_per_sim_second(*marks)
     return runs
 
 
@@ -184,12 +199,13 @@ def teleop_run(tmp_path_factory):
     def _run(mode: str) -> dict:
         if mode not in cache:
             runs = drive(mode, tmp_path_factory.mktemp(f'teleop_{mode}'),
-                         [{'rate': rate, 'segments': segments(MANOEUVRE[mode])}
+                         [{'rate': rate, 'segments': segments(MANOEUVRE)}
                           for rate in RATES])
-            cache[mode] = {'wait_timeouts': runs['wait_timeouts']}
+            cache[mode] = {key: runs[key] for key in ('wait_timeouts', 'cpu_per_sim_s')}
             for k, rate in enumerate(RATES):
                 cache[mode][rate] = runs[k]
                 print(f'\nteleop {rate:g} Hz {mode}: {runs[k]}')
+            print(f'teleop {mode}: {capacity_text(runs["cpu_per_sim_s"])}')
         return cache[mode]
 
     return _run
@@ -204,11 +220,7 @@ def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mod
     # clock would have stood still meanwhile).
     assert runs['wait_timeouts'] == 0
     if mode == 'realtime':
-        # At wall pace the figures depend on the machine's load (docs/teleop.md: on a
-        # loaded machine the nodes fall behind the bridge, by up to 0.5 s of sim time;
-        # each command then takes effect that late and the posture loop swings); only the
-        # waits above are the teleop rules' own.
-        return
+        short_of_cores(runs)
     for rate in RATES:
         result = runs[rate]
         assert result['crab_lateral'] > 0.0 and result['turned'] > 0.0, (rate, result)
@@ -222,19 +234,22 @@ def test_teleop_at_20_hz_and_1_khz_never_stalls_a_step_or_drifts(teleop_run, mod
         assert result['cmd_vel_stale_steps'] == 0, (rate, result)
 
 
-REALTIME_OPEN = pytest.mark.xfail(strict=True, reason=(
-    'issue 14: in real time this 2-core machine runs the pipeline behind the bridge (the '
-    'lock-step rig makes 0.45 sim s per wall s), so each command takes effect late and the '
-    "solver stops on a stale posture_rate; the run's 2.5 s phases cost 7-10 % to the "
-    're-steering alone, docs/teleop.md'))
+def short_of_cores(runs: dict) -> None:
+    """A real-time run's figures are the teleop rules' only where the cores run the rig at
+    wall pace: elsewhere an expected failure (issue 14), with the measured demand."""
+    if not keeps_real_time(runs['cpu_per_sim_s']):
+        pytest.xfail(f'issue 14: {capacity_text(runs["cpu_per_sim_s"])}: the nodes fall '
+                     'behind the bridge and the solver stops on a stale posture_rate')
 
 
 @pytest.mark.closed_loop
 @pytest.mark.timeout(280)
-@pytest.mark.parametrize('mode', [
-    'lockstep', pytest.param('realtime', marks=[pytest.mark.serial, REALTIME_OPEN])])
+@pytest.mark.parametrize('mode', MODES)
 @pytest.mark.parametrize('rate', RATES)
 def test_teleop_crab_and_spot_turn_reach_95_percent(teleop_run, mode, rate):
-    result = teleop_run(mode)[rate]
+    runs = teleop_run(mode)
+    if mode == 'realtime':
+        short_of_cores(runs)
+    result = runs[rate]
     assert result['crab_lateral'] >= 0.95 * result['crab_expected'], result
     assert result['turned'] >= 0.95 * result['turn_expected'], result

@@ -12,6 +12,11 @@ This process may read the topics well behind the bridge on a loaded machine (it 
 behind in real time at load 5), so the sim time of a kill or a restart is not the newest
 clock heard then but the one the bridge had published at that instant: the newest /clock
 whose DDS source timestamp (system clock, as ``time.time_ns``) is not later.
+
+Real time needs the cores for it: :meth:`PipelineRig.cpu_mark` and :func:`cpu_per_sim_second`
+measure what the rig's processes take per second of sim time, and :func:`keeps_real_time`
+says whether this machine has the cores for that (the real-time rigs assert their figures
+where it has, docs/performance.md).
 """
 
 import bisect
@@ -33,11 +38,42 @@ PACKAGES = {**{name: 'hylos_posture' for name in CONTROL_NODES},
             'sim_bridge': 'hylos_sim_bridge'}
 NANO = 1_000_000_000
 PATH_PERIOD = 1.0    # wall s between repeats of the path (publish_path's period)
+CORES = len(os.sched_getaffinity(0))
+# Share of the cores a real-time run may take: the rest is the scheduler's slack, without
+# which a node's answer waits for a core behind the others' (one step is 10 ms).
+REALTIME_SHARE = 0.75
+CLOCK_TICK = os.sysconf('SC_CLK_TCK')
 
 
 def _seconds(stamp) -> float:
     """A builtin_interfaces/Time in seconds, as the rig keeps its series."""
     return stamp.sec + stamp.nanosec / NANO
+
+
+def process_cpu_seconds(pid: int) -> float:
+    """User and system CPU seconds of process ``pid`` so far (0 once it is gone)."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICK
+
+
+def cpu_per_sim_second(first: tuple[float, float], last: tuple[float, float]) -> float:
+    """CPU seconds per second of sim time between two :meth:`PipelineRig.cpu_mark`."""
+    return (last[1] - first[1]) / max(last[0] - first[0], 1e-9)
+
+
+def keeps_real_time(cpu_per_sim_s: float) -> bool:
+    """Whether this machine's cores can run at wall pace a rig that takes
+    ``cpu_per_sim_s`` CPU seconds per sim second (with REALTIME_SHARE of them at most)."""
+    return cpu_per_sim_s <= REALTIME_SHARE * CORES
+
+
+def capacity_text(cpu_per_sim_s: float) -> str:
+    """The measured demand against the cores, for a report."""
+    return (f'the rig takes {cpu_per_sim_s:.2f} CPU s per sim s, this machine has {CORES} '
+            f'cores (real time needs at most {REALTIME_SHARE * CORES:.2f})')
 
 
 def straight_scenario(length: float = 1.0, speed: float = 0.1, duration: float = 20.0,
@@ -168,6 +204,13 @@ class PipelineRig:
         wall = time.time_ns()
         self.start(name)
         return self.sim if name == 'sim_bridge' else self.sim_at(wall)
+
+    def cpu_mark(self, *extra) -> tuple[float, float]:
+        """(newest sim s, CPU s so far of this process, the rig's live processes and the
+        ``extra`` NodeProcesses): two marks give :func:`cpu_per_sim_second`."""
+        pids = [os.getpid(), *(p.popen.pid for p in (*self.processes.values(), *extra)
+                               if p.running)]
+        return self.sim, sum(process_cpu_seconds(pid) for pid in pids)
 
     def sim_at(self, wall_ns: int, timeout: float = 30.0) -> float:
         """The bridge's sim time at the system-clock instant ``wall_ns``: the newest /clock
