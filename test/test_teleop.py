@@ -38,6 +38,9 @@ FORWARD_TIME, REST_TIME = 0.5, 0.5
 # the wheels re-steer at 4 rad/s (rolling at v cos e, model.locomotion): 95 % with margin
 # takes the issue's 8 s (96.6-97.5 % in lock-step, docs/teleop.md).
 MANOEUVRE = 8.0
+# Where the real-time figures are not asserted (short of cores), the waits are: 2.5 s each
+# suffice for those (and keep the serial phase of the test suite short).
+SHORT_MANOEUVRE = 2.5
 STEADY_MARGIN = 0.2   # s
 REST_STOP = 0.1       # s into a rest: the rover stands (it stops within 0.05 s)
 RATES = (20.0, 1000.0)
@@ -49,7 +52,7 @@ RATES = (20.0, 1000.0)
 # stale posture_rate (its 0.1 s rule): an expected failure, with the measured demand.
 MODES = ('lockstep', pytest.param('realtime', marks=pytest.mark.serial))
 TELEOP_NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
-CPU_WINDOW = (2.0, 12.0)   # sim s: the rig's CPU demand, past the start-up, in the plan
+CPU_WINDOW = (1.0, 3.0)    # sim s: the rig's CPU demand, past the start-up, standing
 SUPPORT = Path(__file__).resolve().parent / 'support'
 
 
@@ -58,6 +61,11 @@ def segments(manoeuvre: float) -> list:
     return [[FORWARD_TIME, FORWARD_SPEED, 0.0, 0.0], [manoeuvre, 0.0, CRAB_SPEED, 0.0],
             [REST_TIME, 0.0, 0.0, 0.0], [manoeuvre, 0.0, 0.0, TURN_RATE],
             [REST_TIME, 0.0, 0.0, 0.0]]
+
+
+def teleop_plan(manoeuvre: float) -> list:
+    """The teleop process's plan: one phase of :func:`segments` per rate of RATES."""
+    return [{'rate': rate, 'segments': segments(manoeuvre)} for rate in RATES]
 
 
 def teleop_process(rig, plan: list) -> NodeProcess:
@@ -151,21 +159,28 @@ def count_between(series: list, t0: float, t1: float) -> int:
     return at(t1) - at(t0)
 
 
-def drive(mode: str, folder: Path, plan: list) -> dict:
+def drive(mode: str, folder: Path, plan: list, short_plan: list | None = None) -> dict:
     """One rig in bridge ``mode`` driven through ``plan`` (phases of :func:`segments`) by
-    the teleop process: {phase index: figures, 'wait_timeouts': n, 'cpu_per_sim_s': the
-    rig's CPU demand over CPU_WINDOW}."""
-    duration = sum(s[0] for phase in plan for s in phase['segments']) + 10.0
+    the teleop process: {phase index: figures, 'wait_timeouts': n, 'cpu_per_sim_s'}. With
+    ``short_plan``, the rig's CPU demand is measured first, over CPU_WINDOW with the rover
+    standing, and where the cores cannot run the rig at wall pace (its figures are not
+    asserted there) the short plan is driven instead (``cpu_per_sim_s``: None without)."""
+    duration = CPU_WINDOW[-1] + sum(s[0] for phase in plan for s in phase['segments']) + 10.0
     scenario = scenario_from_dict('teleop', {
         'duration': duration, 'seed': 1, 'terrain': {'type': 'flat'},
         'trajectory': {'shape': 'none'}, 'posture': {'mode': 'nominal'}})
+    demand = None
     with PipelineRig(scenario, folder, mode=mode, nodes=TELEOP_NODES) as rig:
-        teleop = teleop_process(rig, plan)
-        try:
+        if short_plan is not None:
             marks = []
             for t in CPU_WINDOW:
-                rig.spin_until(lambda t=t: rig.sim >= t or not teleop.running, 120.0)
-                marks.append(rig.cpu_mark(teleop))
+                rig.run_to(t, timeout=120.0)
+                marks.append(rig.cpu_mark())
+            demand = cpu_per_sim_second(*marks)
+            if not keeps_real_time(demand):
+                plan = short_plan
+        teleop = teleop_process(rig, plan)
+        try:
             rig.spin_until(lambda: not teleop.running, duration * 8 + 60,
                            'the teleop plan driven')
         finally:
@@ -186,7 +201,7 @@ def drive(mode: str, folder: Path, plan: list) -> dict:
                            phase[4][0])}
         runs['wait_timeouts'] = max(
             (n for _, n in solver_counts(rig, 'cmd_vel_wait_timeouts')), default=0)
-    runs['cpu_per_sim_s'] = cpu_per_sim_second(*marks)
+    runs['cpu_per_sim_s'] = demand
     return runs
 
 
@@ -199,13 +214,14 @@ def teleop_run(tmp_path_factory):
     def _run(mode: str) -> dict:
         if mode not in cache:
             runs = drive(mode, tmp_path_factory.mktemp(f'teleop_{mode}'),
-                         [{'rate': rate, 'segments': segments(MANOEUVRE)}
-                          for rate in RATES])
+                         teleop_plan(MANOEUVRE),
+                         teleop_plan(SHORT_MANOEUVRE) if mode == 'realtime' else None)
             cache[mode] = {key: runs[key] for key in ('wait_timeouts', 'cpu_per_sim_s')}
             for k, rate in enumerate(RATES):
                 cache[mode][rate] = runs[k]
                 print(f'\nteleop {rate:g} Hz {mode}: {runs[k]}')
-            print(f'teleop {mode}: {capacity_text(runs["cpu_per_sim_s"])}')
+            if runs['cpu_per_sim_s'] is not None:
+                print(f'teleop {mode}: {capacity_text(runs["cpu_per_sim_s"])}')
         return cache[mode]
 
     return _run

@@ -3,6 +3,7 @@
 
 import ctypes
 import faulthandler
+import inspect
 import signal
 import sys
 from collections import deque
@@ -12,6 +13,7 @@ import rclpy
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
     ExternalShutdownException,
     ShutdownException,
@@ -21,6 +23,7 @@ from rclpy.executors import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 
 from hylos_common.cli import print_usage, wants_help
 
@@ -86,9 +89,13 @@ class SuiteNode(Node):
 class SuiteExecutor(SingleThreadedExecutor):
     """rclpy's SingleThreadedExecutor whose :meth:`spin` runs the nodes' deferred work
     (:meth:`SuiteNode.defer`) when a short wait finds nothing ready, so that with the four
-    nodes in one process the whole control chain runs before the odometry. Public rclpy API
-    only (``wait_for_ready_callbacks``): every entity (guard conditions, waitables,
-    callback groups, coroutines) is served as rclpy serves it.
+    nodes in one process the whole control chain runs before the odometry. Every entity
+    (guard conditions, waitables, callback groups, coroutines) is served as rclpy serves it
+    (``wait_for_ready_callbacks``), and one more thing: a message that a node of this
+    executor publishes to a subscription of another one is there as soon as ``publish``
+    returns (Fast DDS delivers within a process inside the call), so after each callback
+    those subscriptions are served at once, without a new wait (each wait rebuilds the
+    wait set of every entity of the four nodes: docs/performance.md, "the suite's hops").
     """
 
     # The blocking wait wakes up this often so that a stop request (SIGINT) is seen
@@ -97,13 +104,19 @@ class SuiteExecutor(SingleThreadedExecutor):
     # Deferred work runs once nothing has come for this long (s): a message published by a
     # callback of this process reaches our own wait set through DDS, not at once.
     IDLE_GRACE = 0.001
+    # Messages served at most after one callback before the executor waits again (a chain
+    # of the suite hands on a few; a loop of nodes feeding each other must not starve the
+    # rest).
+    HAND_ON_LIMIT = 100
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Spin until shut down, or until ``until()`` (checked at least every
         WAKE_PERIOD)."""
+        nodes, local = None, []
         while self.context.ok() and not (until and until()):
-            idle = [node for node in self.get_nodes()
-                    if getattr(node, 'has_deferred_work', False)]
+            if (current := self.get_nodes()) != nodes:
+                nodes, local = current, local_subscriptions(current)
+            idle = [node for node in nodes if getattr(node, 'has_deferred_work', False)]
             try:
                 handler, _, _ = self.wait_for_ready_callbacks(
                     timeout_sec=self.IDLE_GRACE if idle else self.WAKE_PERIOD)
@@ -116,6 +129,42 @@ class SuiteExecutor(SingleThreadedExecutor):
             handler()
             if handler.exception() is not None:
                 raise handler.exception()
+            if local:
+                hand_on(local, self.HAND_ON_LIMIT)
+
+
+def local_subscriptions(nodes) -> list:
+    """The subscriptions of ``nodes`` on a topic that one of them publishes."""
+    published = {publisher.topic_name for node in nodes for publisher in node.publishers}
+    return [subscription for node in nodes for subscription in node.subscriptions
+            if subscription.topic_name in published
+            and not inspect.iscoroutinefunction(subscription.callback)]
+
+
+def hand_on(subscriptions, limit: int) -> int:
+    """Take and serve what ``subscriptions`` hold now, in turn, until none holds anything
+    or ``limit`` messages were served; how many were. rclpy's own take (the executor's
+    ``_take_subscription``): the message, with its info for a callback that asks for it."""
+    served = 0
+    while served < limit:
+        before = served
+        for subscription in subscriptions:
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
+            except InvalidHandle:    # destroyed since: the executor's wait no longer has it
+                continue
+            if taken is None:
+                continue
+            if subscription._callback_type is Subscription.CallbackType.MessageOnly:
+                subscription.callback(taken[0])
+            else:
+                subscription.callback(*taken)
+            served += 1
+        if served == before:
+            break
+    return served
 
 
 def make_executor(context=None) -> SuiteExecutor:

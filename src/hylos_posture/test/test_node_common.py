@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import rclpy
 from hylos_common.messages import QOS, JointIndex
-from hylos_common.node import SuiteExecutor, SuiteNode
+from hylos_common.node import SuiteExecutor, SuiteNode, hand_on, local_subscriptions
 from hylos_common.parameter_spec import ParameterField, ParameterSpec
 from hylos_common.parameters import ParameterTable
 from hylos_common.stamp_join import StampedBuffer
@@ -144,3 +144,70 @@ def test_lean_executor_runs_deferred_work_after_the_chain_and_serves_parameters(
         thread.join(5.0)
         first.destroy_node()
         second.destroy_node()
+
+
+def _matched(*publishers) -> bool:
+    deadline = time.monotonic() + 5.0
+    while min(p.get_subscription_count() for p in publishers) < 1:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
+def test_suite_executor_hands_a_message_on_within_its_nodes_without_a_wait(context):
+    """A message from outside the executor's nodes starts a chain of two more hops between
+    them: the hops are in their subscriptions once publish returns, and are served right
+    after the callback that published them, not by another wait."""
+    source = SuiteNode('hand_on_source', context=context)    # not in the executor
+    first = SuiteNode('hand_on_first', context=context)
+    second = SuiteNode('hand_on_second', context=context)
+    out_a = source.create_publisher(Empty, 'hand_a', QOS)
+    out_b = second.create_publisher(Empty, 'hand_b', QOS)
+    out_c = first.create_publisher(Empty, 'hand_c', QOS)
+    order = []
+    second.create_subscription(Empty, 'hand_a', lambda _: (order.append('a'),
+                                                           out_b.publish(Empty())), QOS)
+    first.create_subscription(Empty, 'hand_b', lambda _: (order.append('b'),
+                                                          out_c.publish(Empty())), QOS)
+    second.create_subscription(Empty, 'hand_c', lambda _: order.append('c'), QOS)
+    executor = SuiteExecutor(context=context)
+    executor.add_node(first)
+    executor.add_node(second)
+    assert [s.topic_name for s in local_subscriptions([first, second])] == [
+        '/hand_b', '/hand_c']
+    handlers = []
+    wait = executor.wait_for_ready_callbacks
+
+    def counted(*args, **kwargs):
+        handlers.append(wait(*args, **kwargs))
+        return handlers[-1]
+
+    executor.wait_for_ready_callbacks = counted
+    try:
+        assert _matched(out_a, out_b, out_c)
+        out_a.publish(Empty())
+        deadline = time.monotonic() + 5.0
+        executor.spin(until=lambda: 'c' in order or time.monotonic() > deadline)
+        assert order == ['a', 'b', 'c']
+        assert len(handlers) == 1     # the wait that found 'a'; 'b' and 'c' handed on
+    finally:
+        executor.shutdown()
+        for node in (source, first, second):
+            node.destroy_node()
+
+
+def test_hand_on_serves_at_most_its_limit(context):
+    node = SuiteNode('hand_on_limit', context=context)
+    out = node.create_publisher(Empty, 'hand_limit', QOS)
+    got = []
+    subscription = node.create_subscription(Empty, 'hand_limit', got.append, QOS)
+    try:
+        assert _matched(out)
+        for _ in range(3):
+            out.publish(Empty())
+        assert hand_on([subscription], 2) == 2 and len(got) == 2
+        assert hand_on([subscription], 2) == 1 and len(got) == 3
+        assert hand_on([subscription], 2) == 0
+    finally:
+        node.destroy_node()
