@@ -101,8 +101,8 @@ class SuiteExecutor(SingleThreadedExecutor):
     # The blocking wait wakes up this often so that a stop request (SIGINT) is seen
     # without a message: Python runs signal handlers only between rclpy's C calls.
     WAKE_PERIOD = 0.1
-    # Deferred work runs once nothing has come for this long (s): a message published by a
-    # callback of this process reaches our own wait set through DDS, not at once.
+    # Deferred work runs once nothing has come for this long (s): the rest of a burst from
+    # another process (the sensors of a step) may still be on its way.
     IDLE_GRACE = 0.001
     # Messages served at most after one callback before the executor waits again (a chain
     # of the suite hands on a few; a loop of nodes feeding each other must not starve the
