@@ -91,11 +91,12 @@ class SuiteExecutor(SingleThreadedExecutor):
     (:meth:`SuiteNode.defer`) when a short wait finds nothing ready, so that with the four
     nodes in one process the whole control chain runs before the odometry. Every entity
     (guard conditions, waitables, callback groups, coroutines) is served as rclpy serves it
-    (``wait_for_ready_callbacks``), and one more thing: a message that a node of this
-    executor publishes to a subscription of another one is there as soon as ``publish``
-    returns (Fast DDS delivers within a process inside the call), so after each callback
-    those subscriptions are served at once, without a new wait (each wait rebuilds the
-    wait set of every entity of the four nodes: docs/performance.md, "the suite's hops").
+    (``wait_for_ready_callbacks``), and one more thing: after each callback the nodes'
+    subscriptions are served at once with what they hold (:func:`hand_on`), without a new
+    wait. A message that a node of this executor publishes to another one is there as soon
+    as ``publish`` returns (Fast DDS delivers within a process inside the call), and the
+    rest of a step's sensors has often come meanwhile; each wait rebuilds the wait set of
+    every entity and wraps each message in a task (docs/performance.md, "hand-on").
     """
 
     # The blocking wait wakes up this often so that a stop request (SIGINT) is seen
@@ -104,18 +105,18 @@ class SuiteExecutor(SingleThreadedExecutor):
     # Deferred work runs once nothing has come for this long (s): the rest of a burst from
     # another process (the sensors of a step) may still be on its way.
     IDLE_GRACE = 0.001
-    # Messages served at most after one callback before the executor waits again (a chain
-    # of the suite hands on a few; a loop of nodes feeding each other must not starve the
-    # rest).
+    # Messages served at most after one callback before the executor waits again (a step
+    # hands on a dozen; a 1 kHz teleop burst or nodes feeding each other in a loop must not
+    # starve the timers and services).
     HAND_ON_LIMIT = 100
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Spin until shut down, or until ``until()`` (checked at least every
         WAKE_PERIOD)."""
-        nodes, local = None, []
+        nodes, subscriptions = None, []
         while self.context.ok() and not (until and until()):
             if (current := self.get_nodes()) != nodes:
-                nodes, local = current, local_subscriptions(current)
+                nodes, subscriptions = current, served_subscriptions(current)
             idle = [node for node in nodes if getattr(node, 'has_deferred_work', False)]
             try:
                 handler, _, _ = self.wait_for_ready_callbacks(
@@ -129,16 +130,15 @@ class SuiteExecutor(SingleThreadedExecutor):
             handler()
             if handler.exception() is not None:
                 raise handler.exception()
-            if local:
-                hand_on(local, self.HAND_ON_LIMIT)
+            if subscriptions:
+                hand_on(subscriptions, self.HAND_ON_LIMIT)
 
 
-def local_subscriptions(nodes) -> list:
-    """The subscriptions of ``nodes`` on a topic that one of them publishes."""
-    published = {publisher.topic_name for node in nodes for publisher in node.publishers}
+def served_subscriptions(nodes) -> list:
+    """The subscriptions of ``nodes`` that :func:`hand_on` serves: all but those with a
+    coroutine callback (rclpy's tasks run those)."""
     return [subscription for node in nodes for subscription in node.subscriptions
-            if subscription.topic_name in published
-            and not inspect.iscoroutinefunction(subscription.callback)]
+            if not inspect.iscoroutinefunction(subscription.callback)]
 
 
 def hand_on(subscriptions, limit: int) -> int:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import rclpy
 from hylos_common.messages import QOS, JointIndex
-from hylos_common.node import SuiteExecutor, SuiteNode, hand_on, local_subscriptions
+from hylos_common.node import SuiteExecutor, SuiteNode, hand_on
 from hylos_common.parameter_spec import ParameterField, ParameterSpec
 from hylos_common.parameters import ParameterTable
 from hylos_common.stamp_join import StampedBuffer
@@ -155,10 +155,11 @@ def _matched(*publishers) -> bool:
     return True
 
 
-def test_suite_executor_hands_a_message_on_within_its_nodes_without_a_wait(context):
-    """A message from outside the executor's nodes starts a chain of two more hops between
-    them: the hops are in their subscriptions once publish returns, and are served right
-    after the callback that published them, not by another wait."""
+def test_suite_executor_hands_messages_on_without_a_wait(context):
+    """Three messages from outside the executor's nodes, each starting a chain of two more
+    hops between them: one wait finds the first; the other two and every hop (in their
+    subscriptions once publish returns) are served right after its callback, not by
+    further waits."""
     source = SuiteNode('hand_on_source', context=context)    # not in the executor
     first = SuiteNode('hand_on_first', context=context)
     second = SuiteNode('hand_on_second', context=context)
@@ -174,8 +175,6 @@ def test_suite_executor_hands_a_message_on_within_its_nodes_without_a_wait(conte
     executor = SuiteExecutor(context=context)
     executor.add_node(first)
     executor.add_node(second)
-    assert [s.topic_name for s in local_subscriptions([first, second])] == [
-        '/hand_b', '/hand_c']
     handlers = []
     wait = executor.wait_for_ready_callbacks
 
@@ -186,11 +185,12 @@ def test_suite_executor_hands_a_message_on_within_its_nodes_without_a_wait(conte
     executor.wait_for_ready_callbacks = counted
     try:
         assert _matched(out_a, out_b, out_c)
-        out_a.publish(Empty())
+        for _ in range(3):
+            out_a.publish(Empty())
         deadline = time.monotonic() + 5.0
-        executor.spin(until=lambda: 'c' in order or time.monotonic() > deadline)
-        assert order == ['a', 'b', 'c']
-        assert len(handlers) == 1     # the wait that found 'a'; 'b' and 'c' handed on
+        executor.spin(until=lambda: order.count('c') == 3 or time.monotonic() > deadline)
+        assert sorted(order) == ['a'] * 3 + ['b'] * 3 + ['c'] * 3
+        assert len(handlers) == 1     # the wait that found the first 'a'; the rest handed on
     finally:
         executor.shutdown()
         for node in (source, first, second):
