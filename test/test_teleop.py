@@ -47,7 +47,7 @@ RATES = (20.0, 1000.0)
 # The real-time rig must keep wall pace (its cmd_vel waits are asserted): alone on the
 # cores (serial); the lock-step one runs beside other tests, its figures are its own. The
 # real-time figures are asserted where the machine has the cores to run the rig at wall
-# pace (hylos_testing.pipeline.keeps_real_time, measured over the run); elsewhere the
+# pace (hylos_testing.pipeline.keeps_real_time, measured before it drives); elsewhere the
 # nodes fall behind the bridge, each command takes effect late and the solver stops on a
 # stale posture_rate (its 0.1 s rule): an expected failure, with the measured demand.
 MODES = ('lockstep', pytest.param('realtime', marks=pytest.mark.serial))
@@ -151,12 +151,15 @@ def solver_counts(rig, key: str) -> list:
 
 
 def count_between(series: list, t0: float, t1: float) -> int:
-    """How much a cumulative count of ``series`` grew between its last reports at or
-    before t0 and t1 (they come once per diagnostics period, 1 s: a later one could count
-    the steps after the plan, where cmd_vel goes stale once the publisher has left)."""
-    def at(t):
-        return ([n for s, n in series if s <= t] or [0])[-1]
-    return at(t1) - at(t0)
+    """How much a cumulative count of ``series`` grew between its first report at or after
+    t0 and its last at or before t1. The reports come once per diagnostics period (1 s of
+    sim time): one before t0 could count the start-up's steps before the first teleop
+    command reached the solver (14 in a CI run, the sim at 0.22 sim s per wall s), one
+    after t1 the steps after the plan, where cmd_vel goes stale once the publisher has
+    left."""
+    after = [n for s, n in series if s >= t0]
+    before = [n for s, n in series if s <= t1]
+    return max(0, before[-1] - after[0]) if after and before else 0
 
 
 def drive(mode: str, folder: Path, plan: list, short_plan: list | None = None) -> dict:

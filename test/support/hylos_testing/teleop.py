@@ -110,6 +110,7 @@ def main(argv=None) -> int:
         changes.append([clock['sim'], time.monotonic()])   # the end of the plan
     print(json.dumps({'changes': changes, 'sent': sent, 'gaps': gaps}), flush=True)
     executor.shutdown()
+    spinner.join(5.0)   # a spin thread left running aborted the exit ("terminate called")
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if changes else 1
