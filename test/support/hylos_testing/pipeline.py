@@ -40,8 +40,11 @@ NANO = 1_000_000_000
 PATH_PERIOD = 1.0    # wall s between repeats of the path (publish_path's period)
 CORES = len(os.sched_getaffinity(0))
 # Share of the cores a real-time run may take: the rest is the scheduler's slack, without
-# which a node's answer waits for a core behind the others' (one step is 10 ms).
-REALTIME_SHARE = 0.75
+# which a node's answer waits for a core behind the others' (one step is 10 ms). Measured
+# on 2 cores: at 1.33 to 1.61 CPU s per sim s (two thirds to four fifths of them) the
+# real-time teleop rig failed all three runs of its 8 s plan (crab 72 to 87 %, up to 158
+# steps of stale cmd_vel), so half.
+REALTIME_SHARE = 0.5
 CLOCK_TICK = os.sysconf('SC_CLK_TCK')
 
 
