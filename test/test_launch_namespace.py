@@ -34,6 +34,7 @@ REMAPS = ('-r', f'__ns:={NAMESPACE}', '-r', '/clock:=clock')
 # Far from 0, so a node left on an unset sim clock (time 0) would see every stamp as future.
 START_TIME = 1000.0
 STEPS = 50
+CLOCK_SLACK_NS = 1_000_000_000   # 1 s of sim time (100 steps)
 # A section value that differs from the spec default, to see that the section arrived.
 GAINS = [9.0, 9.0, 3.0, 2.0, 2.0, 2.0, 2.0]
 
@@ -101,10 +102,15 @@ def test_pipeline_runs_under_a_namespace_on_the_remapped_clock(ros_domain, names
         grid = (steps[-1] - steps[0]) // 10_000_000 + 1
         assert len(steps) >= 0.9 * grid, f'{len(steps)} of {grid} steps answered'
         assert clocks and max(clocks) >= steps[-1]
-        # Every node's clock follows /hylos/clock: its diagnostics timer runs on sim time.
+        # Every node's clock follows /hylos/clock: its diagnostics timer runs on sim time
+        # (not the wall clock, not an unset 0). The clock is best effort and this probe
+        # stops on a diagnostics message whose clock it may not have heard yet: a second of
+        # slack beyond the newest clock heard.
         for name in CONTROL_NODES:
             assert name in diagnostics, f'no diagnostics from {name}\n{logs}'
-            assert all(start_ns <= t <= max(clocks) for t in diagnostics[name]), name
+            off = [t for t in diagnostics[name]
+                   if not start_ns <= t <= max(clocks) + CLOCK_SLACK_NS]
+            assert not off, (name, off, max(clocks))
         # Each node's section of nodes.yaml reached it under the namespace.
         client = AsyncParameterClient(node, f'{NAMESPACE}/posture_controller')
         assert client.wait_for_services(timeout_sec=10.0)

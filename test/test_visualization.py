@@ -58,6 +58,7 @@ def _watch_live(url: str, received: dict) -> None:
                             ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
                                 {'id': 7, 'channelId': channel['id']}]}))
                             subscribed = True
+                            received['subscribed_at'] = time.monotonic()
             elif frame[0] == 0x01:   # message data: opcode, subscription id, log time
                 subscription, log_time = struct.unpack_from('<IQ', frame, 1)
                 if subscription == 7:
@@ -91,6 +92,7 @@ def run(tmp_path_factory):
                                            daemon=True)
                 watcher.start()
         proc.wait(timeout=max(deadline - time.monotonic(), 1.0))
+        received['run_ended_at'] = time.monotonic()
         stdout = proc.stdout.read()
     finally:
         if proc.poll() is None:
@@ -226,6 +228,9 @@ def test_live_view_serves_tf_to_a_websocket_client(run):
     assert 'channel' in received, (received.get('ops'), log)
     assert received['channel']['encoding'] == 'cdr'
     assert received['channel']['schemaName'] == 'tf2_msgs/msg/TFMessage'
-    assert 'tf' in received, (received.get('ops'), log)
+    # When it failed (once, in CI): how long the run lasted after the subscription.
+    served_for = received['run_ended_at'] - received['subscribed_at']
+    assert 'tf' in received, (f'subscribed {served_for:.2f} s before the run ended',
+                              received.get('ops'), log)
     message = deserialize_message(received['tf'], TFMessage)
     assert {t.child_frame_id for t in message.transforms} & {'base_link', 'fl_link1'}
