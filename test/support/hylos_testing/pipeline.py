@@ -16,7 +16,7 @@ whose DDS source timestamp (system clock, as ``time.time_ns``) is not later.
 Real time needs the cores for it: :meth:`PipelineRig.cpu_mark` and :func:`cpu_per_sim_second`
 measure what the rig's processes take per second of sim time, and :func:`keeps_real_time`
 says whether this machine has the cores for that (the real-time rigs assert their figures
-where it has, docs/performance.md).
+where it has, docs/teleop.md).
 """
 
 import bisect
@@ -41,9 +41,9 @@ PATH_PERIOD = 1.0    # wall s between repeats of the path (publish_path's period
 CORES = len(os.sched_getaffinity(0))
 # Share of the cores a real-time run may take: the rest is the scheduler's slack, without
 # which a node's answer waits for a core behind the others' (one step is 10 ms). Measured
-# on 2 cores: at 1.33 to 1.61 CPU s per sim s (two thirds to four fifths of them) the
+# on 2 cores: at 1.33, 1.59 and 2.09 CPU s per sim s (two thirds of them and more) the
 # real-time teleop rig failed all three runs of its 8 s plan (crab 72 to 87 %, up to 158
-# steps of stale cmd_vel), so half.
+# steps of stale cmd_vel), so half (docs/teleop.md).
 REALTIME_SHARE = 0.5
 CLOCK_TICK = os.sysconf('SC_CLK_TCK')
 
