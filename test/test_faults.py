@@ -15,7 +15,6 @@ from hylos_bringup.scenario import reference_trajectory
 from hylos_testing.pipeline import (
     PipelineRig,
     capacity_text,
-    cpu_per_sim_second,
     keeps_real_time,
     straight_scenario,
 )
@@ -61,7 +60,7 @@ ESTIMATOR_MARGIN = 10.0
 # newest clock heard (the answers of the last steps may still be on their way).
 ANSWER_WINDOW, ANSWER_LAG = 2.0, 0.5
 STEP = 0.01          # s, the control period
-CPU_WINDOW = (1.0, 3.0)   # sim s: the rig's CPU demand, before the first kill
+FIRST_KILL = 3.0     # sim s: after the rig's CPU demand is measured (1 to 3 s)
 
 
 def _end_error(rig, reference) -> float:
@@ -121,11 +120,7 @@ def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     scenario = straight_scenario(length=PATH_LENGTH, speed=PATH_SPEED, duration=DURATION,
                                  sensors='exact')
     with PipelineRig(scenario, tmp_path, mode=mode) as rig:
-        marks = []
-        for t in CPU_WINDOW:
-            rig.run_to(t, timeout=120.0)
-            marks.append(rig.cpu_mark())
-        demand = cpu_per_sim_second(*marks)
+        demand = rig.cpu_demand(1.0, FIRST_KILL)
         print(f'\n{mode}: {capacity_text(demand)}')
         try:
             report = _kill_each_in_turn(rig, scenario, mode)
@@ -146,7 +141,7 @@ def _kill_each_in_turn(rig, scenario, mode) -> str:
     outcome; the measured figures."""
     reference = reference_trajectory(scenario)
     figures = {}
-    t = CPU_WINDOW[-1]
+    t = FIRST_KILL
     for name in KILLED:
         rig.run_to(t, timeout=120.0)
         if name == 'state_estimator':

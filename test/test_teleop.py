@@ -27,7 +27,6 @@ from hylos_bringup.scenario import scenario_from_dict
 from hylos_testing.pipeline import (
     PipelineRig,
     capacity_text,
-    cpu_per_sim_second,
     keeps_real_time,
 )
 
@@ -52,7 +51,7 @@ RATES = (20.0, 1000.0)
 # stale posture_rate (its 0.1 s rule): an expected failure, with the measured demand.
 MODES = ('lockstep', pytest.param('realtime', marks=pytest.mark.serial))
 TELEOP_NODES = ('state_estimator', 'posture_controller', 'inverse_velocity_solver')
-CPU_WINDOW = (1.0, 3.0)    # sim s: the rig's CPU demand, past the start-up, standing
+STANDING = 3.0    # sim s the real-time rig stands while its CPU demand is measured (from 1 s)
 SUPPORT = Path(__file__).resolve().parent / 'support'
 
 
@@ -165,21 +164,18 @@ def count_between(series: list, t0: float, t1: float) -> int:
 def drive(mode: str, folder: Path, plan: list, short_plan: list | None = None) -> dict:
     """One rig in bridge ``mode`` driven through ``plan`` (phases of :func:`segments`) by
     the teleop process: {phase index: figures, 'wait_timeouts': n, 'cpu_per_sim_s'}. With
-    ``short_plan``, the rig's CPU demand is measured first, over CPU_WINDOW with the rover
-    standing, and where the cores cannot run the rig at wall pace (its figures are not
-    asserted there) the short plan is driven instead (``cpu_per_sim_s``: None without)."""
-    duration = CPU_WINDOW[-1] + sum(s[0] for phase in plan for s in phase['segments']) + 10.0
+    ``short_plan``, the rig's CPU demand is measured first, with the rover standing
+    (:meth:`PipelineRig.cpu_demand`), and where the cores cannot run the rig at wall pace
+    (its figures are not asserted there) the short plan is driven instead
+    (``cpu_per_sim_s``: None without)."""
+    duration = STANDING + sum(s[0] for phase in plan for s in phase['segments']) + 10.0
     scenario = scenario_from_dict('teleop', {
         'duration': duration, 'seed': 1, 'terrain': {'type': 'flat'},
         'trajectory': {'shape': 'none'}, 'posture': {'mode': 'nominal'}})
     demand = None
     with PipelineRig(scenario, folder, mode=mode, nodes=TELEOP_NODES) as rig:
         if short_plan is not None:
-            marks = []
-            for t in CPU_WINDOW:
-                rig.run_to(t, timeout=120.0)
-                marks.append(rig.cpu_mark())
-            demand = cpu_per_sim_second(*marks)
+            demand = rig.cpu_demand(1.0, STANDING)
             if not keeps_real_time(demand):
                 plan = short_plan
         teleop = teleop_process(rig, plan)

@@ -32,13 +32,16 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 LATCHED_TOPICS = ('robot_description', 'tf_static', 'terrain')
 
 
+def _time_at(data: bytes, offset: int, order: str) -> int:
+    """A CDR builtin_interfaces/Time (int32 sec, uint32 nanosec) at ``offset``, in ns."""
+    sec = int.from_bytes(data[offset:offset + 4], order, signed=True)
+    return sec * 1_000_000_000 + int.from_bytes(data[offset + 4:offset + 8], order)
+
+
 def stamp_of(data: bytes) -> int:
     """The opening stamp (ns) of a CDR message whose first field is a Header or a Time: it
-    follows the 4-byte encapsulation header (bytes 0-1 say the byte order), as int32 sec
-    and uint32 nanosec."""
-    order = 'little' if data[1] & 1 else 'big'
-    sec = int.from_bytes(data[4:8], order, signed=True)
-    return sec * 1_000_000_000 + int.from_bytes(data[8:12], order)
+    follows the 4-byte encapsulation header (bytes 0-1 say the byte order)."""
+    return _time_at(data, 4, 'little' if data[1] & 1 else 'big')
 
 
 def first_element_stamp(data: bytes) -> int:
@@ -48,8 +51,7 @@ def first_element_stamp(data: bytes) -> int:
     order = 'little' if data[1] & 1 else 'big'
     if int.from_bytes(data[4:8], order) == 0:
         return -1
-    sec = int.from_bytes(data[8:12], order, signed=True)
-    return sec * 1_000_000_000 + int.from_bytes(data[12:16], order)
+    return _time_at(data, 8, order)
 
 
 def stamp_reader(cls) -> Callable[[bytes], int] | None:

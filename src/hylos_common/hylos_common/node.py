@@ -113,6 +113,8 @@ class SuiteExecutor(SingleThreadedExecutor):
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Spin until shut down, or until ``until()`` (checked at least every
         WAKE_PERIOD)."""
+        # The subscriptions to hand on are listed again when the executor's nodes change;
+        # one a node creates later is served by the wait alone.
         nodes, subscriptions = None, []
         while self.context.ok() and not (until and until()):
             if (current := self.get_nodes()) != nodes:

@@ -13,9 +13,9 @@ behind in real time at load 5), so the sim time of a kill or a restart is not th
 clock heard then but the one the bridge had published at that instant: the newest /clock
 whose DDS source timestamp (system clock, as ``time.time_ns``) is not later.
 
-Real time needs the cores for it: :meth:`PipelineRig.cpu_mark` and :func:`cpu_per_sim_second`
-measure what the rig's processes take per second of sim time, and :func:`keeps_real_time`
-says whether this machine has the cores for that (the real-time rigs assert their figures
+Real time needs the cores for it: :meth:`PipelineRig.cpu_demand` measures what the rig's
+processes take per second of sim time, and :func:`keeps_real_time` says whether this
+machine has the cores for that (the real-time rigs assert their figures
 where it has, docs/teleop.md).
 """
 
@@ -60,11 +60,6 @@ def process_cpu_seconds(pid: int) -> float:
     except (FileNotFoundError, ProcessLookupError):
         return 0.0
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICK
-
-
-def cpu_per_sim_second(first: tuple[float, float], last: tuple[float, float]) -> float:
-    """CPU seconds per second of sim time between two :meth:`PipelineRig.cpu_mark`."""
-    return (last[1] - first[1]) / max(last[0] - first[0], 1e-9)
 
 
 def keeps_real_time(cpu_per_sim_s: float) -> bool:
@@ -208,12 +203,16 @@ class PipelineRig:
         self.start(name)
         return self.sim if name == 'sim_bridge' else self.sim_at(wall)
 
-    def cpu_mark(self, *extra) -> tuple[float, float]:
-        """(newest sim s, CPU s so far of this process, the rig's live processes and the
-        ``extra`` NodeProcesses): two marks give :func:`cpu_per_sim_second`."""
-        pids = [os.getpid(), *(p.popen.pid for p in (*self.processes.values(), *extra)
-                               if p.running)]
-        return self.sim, sum(process_cpu_seconds(pid) for pid in pids)
+    def cpu_demand(self, start: float, end: float) -> float:
+        """CPU seconds per second of sim time that this process and the rig's live
+        processes take from sim ``start`` to ``end`` (it runs to each)."""
+        marks = []
+        for t in (start, end):
+            self.run_to(t, timeout=120.0)
+            pids = [os.getpid(), *(p.popen.pid for p in self.processes.values() if p.running)]
+            marks.append((self.sim, sum(process_cpu_seconds(pid) for pid in pids)))
+        (sim0, cpu0), (sim1, cpu1) = marks
+        return (cpu1 - cpu0) / max(sim1 - sim0, 1e-9)
 
     def sim_at(self, wall_ns: int, timeout: float = 30.0) -> float:
         """The bridge's sim time at the system-clock instant ``wall_ns``: the newest /clock
