@@ -6,7 +6,8 @@ switched up to a second of sim time late).
 
 ``python -m hylos_testing.teleop PLAN``: PLAN is JSON, a list of phases ``{"rate": Hz,
 "segments": [[duration, vx, vy, yaw_rate], ...]}`` driven one after the other on the sim
-clock from ``lead`` s after the first clock heard. It prints one JSON line: every change
+clock from ``lead`` s after the clock heard once a subscriber (the solver) has matched
+its ``cmd_vel``. It prints one JSON line: every change
 of command as ``[sim s, wall s, vx, vy, yaw_rate]`` (the sim time of the newest clock when
 it was first sent) and last ``[sim s, wall s]`` where the plan ended, the commands sent per
 phase and each phase's longest gap between two commands ``[wall s, sim s]`` (a publisher
@@ -66,9 +67,13 @@ def main(argv=None) -> int:
     deadline = time.monotonic() + args.timeout
     message = TwistStamped()
     twist = message.twist
-    # Zero commands until the clock is heard, at the first phase's rate: a publisher that
-    # is there but silent is waited for as a source in step (once, cmd_vel_wait).
-    while clock['sim'] is None and time.monotonic() < deadline:
+    # Zero commands until the clock is heard and the solver subscribes, at the first
+    # phase's rate: a publisher that is there but silent is waited for as a source in step
+    # (once, cmd_vel_wait). The plan starts only once its commands can arrive: in a run
+    # whose DDS discovery matched the clock first, 1.4 s of sim time went by in lock-step
+    # before the first command reached the solver, a sixth of the crab.
+    while ((clock['sim'] is None or publisher.get_subscription_count() == 0)
+           and time.monotonic() < deadline):
         publisher.publish(message)
         time.sleep(1.0 / plan[0]['rate'])
     changes, sent = [], [0] * len(plan)
