@@ -55,12 +55,12 @@ def run(tmp: Path, name: str, mode: str) -> dict:
 
 
 # On step_up (0.03 m under the left track) the stability posture leans into the tilt of
-# the two-level ground, and the wheels' sensors read under 3 N for 0.66 s in sum against
-# 0.52 s with the nominal posture (longest 0.18 against 0.16 s; margin with four wheels
-# down 37.3 against 31.7 deg): the lean takes load off wheels the step already unloads.
+# the two-level ground, and the wheels' sensors read under 3 N for 0.33 s in sum against
+# 0.27 s with the nominal posture (longest 0.13 against 0.12 s; margin with four wheels
+# down 38.4 against 32.0 deg): the lean takes load off wheels the step already unloads.
 STEP_UP_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_up the '
-                                 'wheels are unloaded 0.66 s in sum in stability against '
-                                 '0.52 s nominal')
+                                 'wheels are unloaded 0.33 s in sum in stability against '
+                                 '0.27 s nominal')
 
 
 @pytest.mark.parametrize('name', ['step_down', pytest.param('step_up', marks=STEP_UP_OPEN),

@@ -9,7 +9,9 @@ The lifted-wheel bound is the robot's own: a wheel that loses the ground may sta
 for the time its leg needs to extend by the step height at hylos.yaml's joint rate limit,
 plus 0.15 s. The fastest extension of a nominal leg (link 1 level, link 2 vertical) keeps
 link 2 vertical and turns link 1 by asin(h / L1), both joints at the rate limit:
-t = asin(h / L1) / leg_rate (0.429 s for 0.12 m, 0.100 s for 0.03 m).
+t = asin(h / L1) / leg_rate (0.429 s for 0.12 m, 0.100 s for 0.03 m). The solver beats
+the leg alone by bringing the platform down on the other three legs meanwhile
+(docs/nodes.md, "Lifted wheels"); every noise seed, each on its own.
 """
 
 import math
@@ -37,29 +39,8 @@ def test_extension_time_is_the_leg_at_its_rate_limit():
     assert extension_time(-0.03) == pytest.approx(0.100, abs=1e-3)
 
 
-# step_down is not there yet: the wheel that drops leaves its diagonal partner unloaded
-# too (the centre of mass on the diagonal of the other three), and the platform falls
-# about that diagonal like an inverted pendulum (time constant sqrt(h / g), about 0.17 s)
-# while the leg extends. The run is chaotic there: |roll| 0.53 deg on one machine and
-# 7.28 deg on another (bound 3, ROS and in-process identical on each), a wheel unloaded
-# 0.55 to 0.62 s (bound 0.58), the force-angle margin down to -0.99 deg. Not strict: on
-# a machine whose rounding gives the 0.53 deg run the case may pass, by chance.
-STEP_DOWN_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 2: step_down |roll| '
-                                   'up to 7.3 deg, unloaded up to 0.62 s: over the bounds')
-
-
-# step_up with sensor noise: the longest time a wheel's sensor reads under 3 N is 0.13 to
-# 0.19 s over the three noise seeds (the robot's bound 0.25 s; 0.17 with exact sensors
-# against 1 N): noise seed 101 takes more than three quarters of the bound.
-STEP_UP_NOISE_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 items 2 and 5: '
-                                       'step_up noise seed 101 unloaded 0.19 s, over 0.75 '
-                                       'of the 0.25 s bound')
-
-
-@pytest.mark.parametrize('scenario, height, noise_seed', [
-    pytest.param('step_down', 0.12, None, marks=STEP_DOWN_OPEN),
-    *(pytest.param('step_up', 0.03, seed, marks=[STEP_UP_NOISE_OPEN] if seed == 101 else [])
-      for seed in NOISE_SEEDS)])
+@pytest.mark.parametrize('noise_seed', NOISE_SEEDS, ids=noise_seed_ids)
+@pytest.mark.parametrize('scenario, height', [('step_down', 0.12), ('step_up', 0.03)])
 def test_a_lifted_wheel_is_pushed_back_before_the_platform_tilts(tmp_path, scenario, height,
                                                                 noise_seed):
     s = run_summary(scenario, tmp_path, *seeded(noise_seed, *IN_PROCESS))

@@ -70,11 +70,16 @@ inverse_velocity_solver:
     max_normal_speed: 0.02            # m/s, clip of s_n (and s_t)
     # A wheel whose load falls below this share of f_0 is lifted: its leg pushes it to the
     # ground at lift_speed (model.control.lifted_wheel_correction), 0.3 m/s = L1 x the
-    # 1.5 rad/s leg rate limit, the fastest a nominal leg extends.
+    # 1.5 rad/s leg rate limit, the fastest a nominal leg extends, while the platform
+    # comes down on the other legs at lift_descent (model.control.lift_descent_speed) by
+    # lift_descent_depth at most: the wheel meets the ground at 0.6 m/s.
     lift_load_fraction: 0.0           # off; step_down and step_up set 0.25
     lift_speed: 0.3                   # m/s
     lift_delay: 0.02                  # s below the share before a wheel counts as lifted
     lift_acceleration: 2.0            # m/s^2, ramp of the lifted wheel's speed
+    lift_descent: 0.3                 # m/s
+    lift_descent_depth: 0.06          # m, half a 2 r drop
+    lift_min_clearance: 0.12          # m above the grounded wheels' contact points
     # K_t (m/s per N s): traction shared in proportion to the normal loads, s_t the
     # integral of the filtered share error (model.control.traction_correction). On slope_0
     # the rear wheels otherwise kept twice the front ones' traction, 12 % more vertical

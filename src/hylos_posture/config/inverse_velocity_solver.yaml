@@ -153,6 +153,31 @@ inverse_velocity_solver:
     validation:
       bounds<>: [0.0, 100.0]
       gt<>: [0.0]
+  lift_descent:
+    type: double
+    default_value: 0.3
+    description: >-
+      top speed (m/s) at which the platform comes down on the other legs while a wheel is
+      lifted (z_g_dot of eq. 36, ramped as lift_speed; model.control.lift_descent_speed):
+      the lifted wheel meets the ground at lift_speed + lift_descent; 0: the leg alone
+    validation:
+      bounds<>: [0.0, 1.0]
+  lift_descent_depth:
+    type: double
+    default_value: 0.06
+    description: >-
+      how far (m) the platform comes down for one lifted wheel, from its clearance when the
+      wheel was found (half a 2 r drop: the leg takes the other half)
+    validation:
+      bounds<>: [0.0, 0.5]
+  lift_min_clearance:
+    type: double
+    default_value: 0.12
+    description: >-
+      height (m) above the grounded wheels' contact points below which the platform never
+      comes down for a lifted wheel (the 0.06 m platform keeps 0.09 m below it)
+    validation:
+      bounds<>: [0.05, 1.0]
   steer_before_drive:
     type: bool
     default_value: true

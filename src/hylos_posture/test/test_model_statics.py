@@ -6,6 +6,8 @@ from hylos_description.geometry import load_default_geometry
 from hylos_posture.model.control import (
     RECTANGLE_TWIST,
     contact_force_correction,
+    grounded_clearance,
+    lift_descent_speed,
     lifted_wheel_correction,
     lifted_wheels,
     posture_rate,
@@ -13,6 +15,7 @@ from hylos_posture.model.control import (
     stance_twist_mode,
     traction_correction,
     twist_mode,
+    wheel_heights,
 )
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.sampling import random_configuration
@@ -196,6 +199,26 @@ def test_only_the_least_loaded_wheel_below_its_share_is_lifted():
     np.testing.assert_array_equal(lifted_wheels(both, f_0, 0.25, previous=[False, True,
                                                                             False, False]),
                                   [False, True, False, False])
+    # Both 0 N and the heights given: the lower of the two is in the air (the platform
+    # tips about the loaded diagonal towards it), whichever the loads or the previous say.
+    tipping = [-0.262, -0.260, -0.260, -0.258]
+    np.testing.assert_array_equal(lifted_wheels([1.0, 60.0, 60.0, 0.0], f_0, 0.25,
+                                                heights=tipping),
+                                  [True, False, False, False])
+    # A previous answer is left for its partner only beyond switch_height (noise).
+    diagonal = [0.0, 60.0, 60.0, 0.0]
+    np.testing.assert_array_equal(lifted_wheels(diagonal, f_0, 0.25, previous=[False, False,
+                                                                            False, True],
+                                                heights=[-0.2605, -0.26, -0.26, -0.2595]),
+                                  [False, False, False, True])
+    np.testing.assert_array_equal(lifted_wheels(diagonal, f_0, 0.25, previous=[False, False,
+                                                                            False, True],
+                                                heights=[-0.265, -0.26, -0.26, -0.258]),
+                                  [True, False, False, False])
+    # Heights decide only between diagonal partners.
+    np.testing.assert_array_equal(lifted_wheels([0.0, 58.0, 58.0, 20.0], f_0, 0.25,
+                                                heights=[-0.25, -0.26, -0.27, -0.26]),
+                                  [True, False, False, False])
     np.testing.assert_array_equal(lifted_wheel_correction([False, True, False, False], 0.3),
                                   [0.0, -0.3, 0.0, 0.0])
     with pytest.raises(ValueError):
@@ -219,3 +242,32 @@ def test_traction_correction_shares_the_traction_in_proportion_to_the_loads():
         args = {'f_t': f_t, 'f_n': f_n, 'k_t': 1e-3, **bad}
         with pytest.raises(ValueError):
             traction_correction(**args)
+
+
+def test_wheel_heights_are_the_contact_points_along_the_vertical():
+    level = Configuration.nominal(GEOMETRY)
+    heights = wheel_heights(level, leg_kinematics(GEOMETRY, level))
+    np.testing.assert_allclose(heights, -0.26, atol=1e-9)     # the nominal clearance
+    # Rolled by 0.1 rad (left side up): the left wheels higher by L_y sin(0.1) than the
+    # right ones.
+    rolled = Configuration.nominal(GEOMETRY, roll=0.1)
+    kinematics = leg_kinematics(GEOMETRY, rolled)
+    heights = wheel_heights(rolled, kinematics)
+    np.testing.assert_allclose(heights, rolled.rotation[2] @ kinematics.contact_points.T)
+    assert heights[0] - heights[1] == pytest.approx(GEOMETRY.ly * np.sin(0.1), rel=0.05)
+
+
+def test_the_platform_comes_down_for_a_lifted_wheel_and_stops_at_its_floor():
+    lifted = [True, False, False, False]
+    # The clearance over the grounded wheels alone: the lifted one's height does not count.
+    assert grounded_clearance([-0.5, -0.26, -0.25, -0.27], lifted) == pytest.approx(0.26)
+    assert np.isnan(grounded_clearance([-0.26] * 4, [True] * 4))
+    assert lift_descent_speed(0.26, 0.3, 0.2, 2.0) == pytest.approx(0.3)
+    # Braking at the ramp's 2 m/s^2: 1 cm above the floor it comes down at sqrt(0.04).
+    assert lift_descent_speed(0.21, 0.3, 0.2, 2.0) == pytest.approx(0.2)
+    # At or below the floor, without speed, or with the clearance unknown it stays.
+    assert lift_descent_speed(0.19, 0.3, 0.2, 2.0) == 0.0
+    assert lift_descent_speed(0.26, 0.0, 0.2, 2.0) == 0.0
+    assert lift_descent_speed(float('nan'), 0.3, 0.2, 2.0) == 0.0
+    with pytest.raises(ValueError):
+        grounded_clearance([np.nan, -0.26, -0.26, -0.26], lifted)

@@ -16,8 +16,9 @@ from hylos_description.geometry import (
     POSTURE_NAMES,
     load_default_geometry,
 )
+from hylos_posture.model.control import grounded_clearance, wheel_heights
 from hylos_posture.model.inverse_velocity import joint_rates_from_u
-from hylos_posture.model.kinematics import Configuration
+from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.posture import direct_kinematics
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.model.statics import contact_forces
@@ -335,6 +336,7 @@ def test_a_lifted_wheel_is_pushed_to_the_ground_once_confirmed():
     core.contact_force_gain = 1e-3
     core.lift_load_fraction = 0.25
     core.lift_speed, core.lift_delay, core.lift_acceleration = 0.25, 0.02, 5.0
+    core.lift_descent = 0.0     # the leg alone (the next test: the platform comes down)
     f_0, _ = core.reference_forces(nominal())
     # fl in the air; rr, across the diagonal of fr and rl, nearly unloaded too.
     forces = np.array([0.0, 2.0 * f_0[1], 2.0 * f_0[2], 0.1 * f_0[3]])
@@ -356,6 +358,47 @@ def test_a_lifted_wheel_is_pushed_to_the_ground_once_confirmed():
     # Back on the ground: the twist form again, and a new lift waits lift_delay again.
     assert abs(normal_slip(80 * MS, f_0)[0]) < 1e-9
     assert abs(normal_slip(90 * MS, forces)[0]) < 0.05
+
+
+def test_the_platform_comes_down_on_the_grounded_legs_while_a_wheel_is_lifted():
+    """With lift_descent the platform comes down along the plane normal at the lifted
+    wheel's ramp while the three grounded wheels stay on the ground (no normal slip
+    relative to the descending platform), so the lifted wheel meets the ground at
+    lift_speed + lift_descent; by lift_descent_depth at most."""
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain = 1e-3
+    core.lift_load_fraction = 0.25
+    core.lift_speed, core.lift_delay, core.lift_acceleration = 0.25, 0.02, 5.0
+    core.lift_descent, core.lift_descent_depth, core.lift_min_clearance = 0.2, 0.06, 0.12
+    f_0, _ = core.reference_forces(nominal())
+    forces = np.array([0.0, 2.0 * f_0[1], 2.0 * f_0[2], 0.1 * f_0[3]])
+
+    def normal_slip(stamp, descent, configuration=None):
+        configuration = configuration or nominal()
+        command = core.solve(configuration, NORMAL, np.zeros(3), np.zeros(7), forces, stamp)
+        # The platform's own velocity: descent along the (level) plane normal.
+        return slip_velocity(GEOMETRY, configuration, [0.0, 0.0, -descent, 0.0, 0.0, 0.0],
+                             joint_rates_from_u(command.u))[:, 2]
+
+    normal_slip(10 * MS, 0.0)
+    normal_slip(20 * MS, 0.0)
+    slip = normal_slip(30 * MS, 0.1)                 # 20 ms since the lift: ramp 0.1 m/s
+    assert slip[0] == pytest.approx(-0.2, abs=1e-9)  # the leg's 0.1 and the platform's
+    np.testing.assert_allclose(slip[1:], 0.0, atol=1e-9)
+    slip = normal_slip(80 * MS, 0.2)                 # both at their top speed
+    assert slip[0] == pytest.approx(-0.45, abs=1e-9)
+    np.testing.assert_allclose(slip[1:], 0.0, atol=1e-9)
+    # 0.06 m down from the clearance of the lift (0.26 m, nominal): the platform stops.
+    # The grounded legs retracted by L1 sin(0.35) = 0.069 m, link 2 kept vertical.
+    retract = np.array([0.0, 0.35, -0.35, -0.35])
+    low = Configuration.make(0.0, 0.0, GEOMETRY.alpha_nominal + retract,
+                             GEOMETRY.beta_nominal - retract, None, NORMAL)
+    clearance = grounded_clearance(wheel_heights(low, leg_kinematics(GEOMETRY, low)),
+                                   [True, False, False, False])
+    assert clearance == pytest.approx(0.26 - 0.2 * math.sin(0.35), abs=1e-6)
+    slip = normal_slip(90 * MS, 0.0, low)
+    assert slip[0] == pytest.approx(-0.25, abs=1e-9)    # the leg alone
+    np.testing.assert_allclose(slip[1:], 0.0, atol=1e-9)
 
 
 def test_force_error_is_low_passed_over_the_stamps_and_restarts():

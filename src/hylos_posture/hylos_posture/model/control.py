@@ -10,6 +10,8 @@ from .statics import contact_forces, gravity_wrench, minimum_norm_forces
 # The statically indeterminate ("twist", diagonal) load pattern of a rectangular stance,
 # legs fl, fr, rl, rr: one diagonal pair loaded, the other unloaded.
 RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
+# The wheel across the stance's diagonal from each (fl-rr, fr-rl).
+DIAGONAL_PARTNER = (3, 2, 1, 0)
 
 
 def _values(value, size: int, name: str) -> list[float]:
@@ -166,30 +168,53 @@ def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
     return gain * (f_n - f_0)
 
 
-def lifted_wheels(f_n, f_0, load_fraction: float, previous=None) -> np.ndarray:
+def lifted_wheels(f_n, f_0, load_fraction: float, previous=None, heights=None,
+                  switch_height: float = 0.002) -> np.ndarray:
     """(4,) bool: the wheel that has left the ground or is leaving it, if any: one whose
     normal load f_n is below ``load_fraction`` of its static share f_0 (eq. 15).
 
     One wheel at most: with a wheel in the air the centre of mass sits near the diagonal of
     the other three, so the wheel opposite it unloads too (both read 0 N) although it stands
     on the ground; pushing that one down would tip the platform about the diagonal onto the
-    missing wheel. The wheel that left first is the one in the air: the ``previous``
-    answer is kept while its wheel stays below the share; otherwise the least loaded wheel
-    relative to its share is taken.
+    missing wheel. The loads cannot tell the two apart, the wheels' heights can:
+    ``heights`` (4,), m, each contact point along the vertical (model.control.
+    wheel_heights). The platform tips about the loaded diagonal towards the missing wheel,
+    so of two unloaded diagonal partners the lower one is in the air; without heights, the
+    least loaded wheel relative to its share. The ``previous`` answer is kept while its
+    wheel stays below the share, unless its partner is below too and lower by more than
+    ``switch_height`` (encoder and inclinometer noise move a wheel's height by a fraction
+    of a millimetre).
     """
     f_n, f_0 = _vector(f_n, 4, 'f_n'), _vector(f_0, 4, 'f_0')
     if not 0.0 <= load_fraction < 1.0:
         raise ValueError(f'load_fraction must be in [0, 1), got {load_fraction!r}')
+    if heights is not None:
+        heights = _values(heights, 4, 'heights')
     share = np.maximum(f_0, 1e-9)
     below = f_n < load_fraction * share
-    if previous is not None:
-        kept = np.asarray(previous, dtype=bool) & below
-        if kept.any():
-            return kept
     lifted = np.zeros(4, dtype=bool)
-    least = int(np.argmin(f_n / share))
-    lifted[least] = below[least]
+    kept = np.flatnonzero(np.asarray(previous, dtype=bool) & below) \
+        if previous is not None else ()
+    if len(kept):
+        wheel = int(kept[0])
+        margin = switch_height
+    else:
+        wheel = int(np.argmin(f_n / share))
+        margin = 0.0
+    partner = DIAGONAL_PARTNER[wheel]
+    if heights is not None and below[partner] and \
+            heights[partner] < heights[wheel] - margin:
+        wheel = partner
+    lifted[wheel] = below[wheel]
     return lifted
+
+
+def wheel_heights(configuration, kinematics) -> list[float]:
+    """m, (4,): each contact point p_i along the vertical, from the base (R p_i, eq. 3):
+    the attitude is the inclinometer's, the legs' the encoders'."""
+    row = configuration.rotation[2].tolist()
+    return [row[0] * x + row[1] * y + row[2] * z
+            for x, y, z in kinematics.contact_points.tolist()]
 
 
 def lifted_wheel_correction(lifted, speed: float) -> np.ndarray:
@@ -211,6 +236,34 @@ def lifted_wheel_correction(lifted, speed: float) -> np.ndarray:
     if not (np.isfinite(speed) and speed >= 0.0):
         raise ValueError(f'speed must be finite and non-negative, got {speed!r}')
     return np.where(lifted, -float(speed), 0.0)
+
+
+def grounded_clearance(heights, lifted) -> float:
+    """m: the platform's height above the contact points of the wheels not ``lifted``,
+    -mean(heights) over them (``heights`` of model.control.wheel_heights); NaN when every
+    wheel is lifted."""
+    heights = _values(heights, 4, 'heights')
+    grounded = [h for h, up in zip(heights, np.asarray(lifted, dtype=bool).tolist(),
+                                   strict=True) if not up]
+    return -sum(grounded) / len(grounded) if grounded else math.nan
+
+
+def lift_descent_speed(clearance: float, speed: float, floor: float,
+                       deceleration: float) -> float:
+    """m/s: how fast the platform comes down while a wheel is lifted, on the legs of the
+    others, so that the wheel meets the ground at its own speed plus this one.
+
+    A leg alone extends by the height of a drop at the joint rate limit (0.43 s for 2 r);
+    with the platform coming down on the three others at the same rate, the wheel meets
+    the ground in about half of it, before the platform tips far about the diagonal of
+    the other three. The platform comes down from its ``clearance`` (model.control.
+    grounded_clearance) at ``speed`` to ``floor`` at most, braking at ``deceleration``
+    (the speed from which it stops there, sqrt(2 a d)); 0 when the clearance is unknown.
+    """
+    room = float(clearance) - float(floor)
+    if not room > 0.0 or speed <= 0.0:
+        return 0.0
+    return min(float(speed), math.sqrt(2.0 * float(deceleration) * room))
 
 
 def traction_correction(f_t, f_n, k_t) -> np.ndarray:

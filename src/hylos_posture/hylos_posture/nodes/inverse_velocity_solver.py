@@ -56,11 +56,14 @@ from std_msgs.msg import Float64MultiArray
 
 from hylos_posture.model.control import (
     contact_force_correction,
+    grounded_clearance,
+    lift_descent_speed,
     lifted_wheel_correction,
     lifted_wheels,
     reference_normal_forces,
     stance_twist_mode,
     traction_correction,
+    wheel_heights,
 )
 from hylos_posture.model.inverse_velocity import solve_inverse_velocity
 from hylos_posture.model.kinematics import (
@@ -89,6 +92,8 @@ LATERAL_SHARE = 0.2
 # sideways forces are internal (the stance squeezes the ground), no toe relieves them, and
 # the integral wound up to 0.38 rad of toe, lost 12 % of the advance and swung the loads.
 MAX_TOE = 0.05
+# pi_dot along z_g alone (eq. 36's posture coordinates: roll, pitch, z_g, e_i).
+Z_G = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
 MAX_FORCE_FILTER_GAP = 100_000_000  # ns; a longer stamp gap restarts the force filter
 SHUTDOWN_ACK_TIMEOUT = 0.5  # s of wall time for the readers to acknowledge the last stop
 # Solves in a row that found the cmd_vel of their previous step before a source that timed
@@ -139,6 +144,10 @@ class InverseVelocitySolverCore:
         self.lift_speed = 0.3
         self.lift_delay = 0.02
         self.lift_acceleration = 2.0
+        self.lift_descent = 0.3
+        self.lift_descent_depth = 0.06
+        self.lift_min_clearance = 0.12
+        self._descent_from = None   # m: the clearance when the lifted wheel was found
         self.force_time_constant = 0.0
         self.align_steering = True   # re-steer before the wheels drive (model.locomotion)
         self.resteering = 'roll'     # meanwhile the wheels roll along their headings | wait
@@ -172,6 +181,9 @@ class InverseVelocitySolverCore:
         self.lift_speed = float(values['lift_speed'])
         self.lift_delay = float(values['lift_delay'])
         self.lift_acceleration = float(values['lift_acceleration'])
+        self.lift_descent = float(values['lift_descent'])
+        self.lift_descent_depth = float(values['lift_descent_depth'])
+        self.lift_min_clearance = float(values['lift_min_clearance'])
 
     def filtered_force_error(self, stamp: int | None, error: np.ndarray) -> np.ndarray:
         """f_n - f_0 low-passed with ``force_time_constant`` over the stamps (one update
@@ -210,6 +222,7 @@ class InverseVelocitySolverCore:
     def reset_force_filter(self) -> None:
         self._force_error = None
         self._lifted_since = np.full(4, -1, dtype=np.int64)
+        self._descent_from = None
         self._traction_slip = None
 
     def confirmed_lifts(self, stamp: int | None, lifted: np.ndarray
@@ -282,15 +295,36 @@ class InverseVelocitySolverCore:
                 error[:4], np.zeros(4), self.contact_force_gain,
                 twist=twist if self.contact_force_form == 'twist' else None),
                 -self.max_normal_speed, self.max_normal_speed)
-            if self.lift_load_fraction > 0.0:
+            if self.lift_load_fraction > 0.0 and \
+                    (f_n < self.lift_load_fraction * f_0).any():
+                heights = wheel_heights(configuration, leg_kinematics(self.geometry,
+                                                                      configuration))
                 lifted, airborne = self.confirmed_lifts(stamp, lifted_wheels(
-                    f_n, f_0, self.lift_load_fraction, previous=self._lifted_since >= 0))
+                    f_n, f_0, self.lift_load_fraction, previous=self._lifted_since >= 0,
+                    heights=heights))
                 if lifted.any():
                     # On three wheels the loads are statically determinate: the twist
                     # error is the missing wheel itself, and the twist form would push its
                     # unloaded diagonal partner down, tipping the platform onto it.
-                    s_n = lifted_wheel_correction(lifted, min(
-                        self.lift_speed, self.lift_acceleration * airborne))
+                    ramp = self.lift_acceleration * airborne
+                    clearance = grounded_clearance(heights, lifted)
+                    if self._descent_from is None:
+                        self._descent_from = clearance
+                    descent = lift_descent_speed(
+                        clearance, min(self.lift_descent, ramp),
+                        max(self.lift_min_clearance,
+                            self._descent_from - self.lift_descent_depth),
+                        self.lift_acceleration)
+                    s_n = lifted_wheel_correction(lifted, min(self.lift_speed, ramp) + descent)
+                    if descent > 0.0:
+                        xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2],
+                                                float(cmd_vel[2]),
+                                                np.asarray(pi_dot, float) - descent * Z_G)
+                else:
+                    self._descent_from = None
+            elif self.lift_load_fraction > 0.0:
+                self.confirmed_lifts(stamp, np.zeros(4, dtype=bool))
+                self._descent_from = None
             if traction:
                 # The sideways share moves only a rolling wheel (a toe angle): frozen
                 # while the steering holds.
