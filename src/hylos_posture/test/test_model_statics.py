@@ -182,7 +182,7 @@ def test_contact_force_correction_of_the_twist_form_ignores_what_statics_fixes()
         contact_force_correction(f_0, f_0, 1e-3, twist=2.0 * RECTANGLE_TWIST)
 
 
-def test_only_the_least_loaded_wheel_below_its_share_is_lifted():
+def test_one_wheel_of_each_diagonal_below_its_share_is_lifted():
     f_0 = np.array([30.0, 28.0, 29.0, 31.0])
     assert not lifted_wheels(f_0, f_0, 0.25).any()
     # fl in the air, rr (across the diagonal of fr and rl) nearly unloaded as well.
@@ -191,14 +191,17 @@ def test_only_the_least_loaded_wheel_below_its_share_is_lifted():
     np.testing.assert_array_equal(lifted_wheels([30.0, 28.0, 29.0, 7.0], f_0, 0.25),
                                   [False, False, False, True])
     assert not lifted_wheels([30.0, 28.0, 29.0, 8.0], f_0, 0.25).any()
-    # Both 0 N: the wheel that left first stays the lifted one.
-    both = [0.0, 0.0, 60.0, 60.0]
-    np.testing.assert_array_equal(lifted_wheels(both, f_0, 0.25, previous=[True, False,
-                                                                            False, False]),
+    # Two diagonal partners at 0 N: the wheel that left first stays the lifted one.
+    diagonal = [0.0, 60.0, 60.0, 0.0]
+    np.testing.assert_array_equal(lifted_wheels(diagonal, f_0, 0.25, previous=[True, False,
+                                                                                False, False]),
                                   [True, False, False, False])
-    np.testing.assert_array_equal(lifted_wheels(both, f_0, 0.25, previous=[False, True,
-                                                                            False, False]),
-                                  [False, True, False, False])
+    np.testing.assert_array_equal(lifted_wheels(diagonal, f_0, 0.25, previous=[False, False,
+                                                                                False, True]),
+                                  [False, False, False, True])
+    # Both front wheels at 0 N (a drop under both tracks): both are lifted.
+    np.testing.assert_array_equal(lifted_wheels([0.0, 0.0, 60.0, 60.0], f_0, 0.25),
+                                  [True, True, False, False])
     # Both 0 N and the heights given: the lower of the two is in the air (the platform
     # tips about the loaded diagonal towards it), whichever the loads or the previous say.
     tipping = [-0.262, -0.260, -0.260, -0.258]
@@ -206,7 +209,6 @@ def test_only_the_least_loaded_wheel_below_its_share_is_lifted():
                                                 heights=tipping),
                                   [True, False, False, False])
     # A previous answer is left for its partner only beyond switch_height (noise).
-    diagonal = [0.0, 60.0, 60.0, 0.0]
     np.testing.assert_array_equal(lifted_wheels(diagonal, f_0, 0.25, previous=[False, False,
                                                                             False, True],
                                                 heights=[-0.2605, -0.26, -0.26, -0.2595]),

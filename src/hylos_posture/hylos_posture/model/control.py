@@ -10,8 +10,8 @@ from .statics import contact_forces, gravity_wrench, minimum_norm_forces
 # The statically indeterminate ("twist", diagonal) load pattern of a rectangular stance,
 # legs fl, fr, rl, rr: one diagonal pair loaded, the other unloaded.
 RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
-# The wheel across the stance's diagonal from each (fl-rr, fr-rl).
-DIAGONAL_PARTNER = (3, 2, 1, 0)
+# The stance's diagonals, legs fl, fr, rl, rr.
+DIAGONALS = ((0, 3), (1, 2))
 
 
 def _values(value, size: int, name: str) -> list[float]:
@@ -170,42 +170,46 @@ def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
 
 def lifted_wheels(f_n, f_0, load_fraction: float, previous=None, heights=None,
                   switch_height: float = 0.002) -> np.ndarray:
-    """(4,) bool: the wheel that has left the ground or is leaving it, if any: one whose
-    normal load f_n is below ``load_fraction`` of its static share f_0 (eq. 15).
+    """(4,) bool: the wheels that have left the ground or are leaving it, if any: those
+    whose normal load f_n is below ``load_fraction`` of their static share f_0 (eq. 15).
 
-    One wheel at most: with a wheel in the air the centre of mass sits near the diagonal of
-    the other three, so the wheel opposite it unloads too (both read 0 N) although it stands
-    on the ground; pushing that one down would tip the platform about the diagonal onto the
-    missing wheel. The loads cannot tell the two apart, the wheels' heights can:
-    ``heights`` (4,), m, each contact point along the vertical (model.control.
-    wheel_heights). The platform tips about the loaded diagonal towards the missing wheel,
-    so of two unloaded diagonal partners the lower one is in the air; without heights, the
-    least loaded wheel relative to its share. The ``previous`` answer is kept while its
-    wheel stays below the share, unless its partner is below too and lower by more than
-    ``switch_height`` (encoder and inclinometer noise move a wheel's height by a fraction
-    of a millimetre).
+    One wheel of each diagonal at most: with a wheel in the air the centre of mass sits
+    near the diagonal of the other three, so the wheel opposite it unloads too (both read
+    0 N) although it stands on the ground; pushing that one down would tip the platform
+    about the diagonal onto the missing wheel. (Two wheels of one axle or one side, over
+    a drop under both tracks, are both lifted.) The loads cannot tell diagonal partners
+    apart, the wheels' heights can: ``heights`` (4,), m, each contact point along the
+    vertical (model.control.wheel_heights). The platform tips about the loaded diagonal
+    towards the missing wheel, so of two unloaded diagonal partners the lower one is in
+    the air; without heights, the less loaded one relative to its share. The
+    ``previous`` answer is kept while its wheel stays below the share, unless its partner
+    is below too and lower by more than ``switch_height`` (encoder and inclinometer noise
+    move a wheel's height by a fraction of a millimetre).
     """
     f_n, f_0 = _vector(f_n, 4, 'f_n'), _vector(f_0, 4, 'f_0')
     if not 0.0 <= load_fraction < 1.0:
         raise ValueError(f'load_fraction must be in [0, 1), got {load_fraction!r}')
     if heights is not None:
         heights = _values(heights, 4, 'heights')
-    share = np.maximum(f_0, 1e-9)
-    below = f_n < load_fraction * share
+    ratio = (f_n / np.maximum(f_0, 1e-9)).tolist()
+    below = [r < load_fraction for r in ratio]
+    before = [False] * 4 if previous is None else np.asarray(previous, dtype=bool).tolist()
     lifted = np.zeros(4, dtype=bool)
-    kept = np.flatnonzero(np.asarray(previous, dtype=bool) & below) \
-        if previous is not None else ()
-    if len(kept):
-        wheel = int(kept[0])
-        margin = switch_height
-    else:
-        wheel = int(np.argmin(f_n / share))
-        margin = 0.0
-    partner = DIAGONAL_PARTNER[wheel]
-    if heights is not None and below[partner] and \
-            heights[partner] < heights[wheel] - margin:
-        wheel = partner
-    lifted[wheel] = below[wheel]
+    for first, second in DIAGONALS:
+        if not (below[first] or below[second]):
+            continue
+        if before[first] and below[first]:
+            wheel, margin = first, switch_height
+        elif before[second] and below[second]:
+            wheel, margin = second, switch_height
+        else:
+            wheel = first if ratio[first] <= ratio[second] else second
+            margin = 0.0
+        partner = first + second - wheel
+        if heights is not None and below[partner] and \
+                heights[partner] < heights[wheel] - margin:
+            wheel = partner
+        lifted[wheel] = below[wheel]
     return lifted
 
 
