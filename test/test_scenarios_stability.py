@@ -54,13 +54,14 @@ def run(tmp: Path, name: str, mode: str) -> dict:
     return run_summary(path, tmp / 'results', *IN_PROCESS)
 
 
-# On step_up (0.03 m under the left track) the stability posture leans into the tilt of
-# the two-level ground, and the wheels' sensors read under 3 N for 0.33 s in sum against
-# 0.27 s with the nominal posture (longest 0.13 against 0.12 s; margin with four wheels
-# down 38.4 against 32.0 deg): the lean takes load off wheels the step already unloads.
+# On step_up (0.03 m under the left track) the wheels' sensors read under 3 N for 0.28 s
+# in sum in stability against 0.33 s with the nominal posture, not the three quarters the
+# test asks (longest 0.10 against 0.09 s; margin with four wheels down 38.5 against 32.0
+# deg): the stability posture leans into the tilt of the two-level ground, which takes
+# load off the wheels the step unloads.
 STEP_UP_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_up the '
-                                 'wheels are unloaded 0.33 s in sum in stability against '
-                                 '0.27 s nominal')
+                                 'wheels are unloaded 0.28 s in sum in stability against '
+                                 '0.33 s nominal, not three quarters of it')
 
 
 @pytest.mark.parametrize('name', ['step_down', pytest.param('step_up', marks=STEP_UP_OPEN),

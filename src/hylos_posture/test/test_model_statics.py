@@ -215,7 +215,7 @@ def test_one_wheel_of_each_diagonal_below_its_share_is_lifted():
                                   [False, False, False, True])
     np.testing.assert_array_equal(lifted_wheels(diagonal, f_0, 0.25, previous=[False, False,
                                                                             False, True],
-                                                heights=[-0.265, -0.26, -0.26, -0.258]),
+                                                heights=[-0.268, -0.26, -0.26, -0.258]),
                                   [True, False, False, False])
     # Heights decide only between diagonal partners.
     np.testing.assert_array_equal(lifted_wheels([0.0, 58.0, 58.0, 20.0], f_0, 0.25,

@@ -169,7 +169,7 @@ def contact_force_correction(f_n, f_0, k_f, twist=None) -> np.ndarray:
 
 
 def lifted_wheels(f_n, f_0, load_fraction: float, previous=None, heights=None,
-                  switch_height: float = 0.002) -> np.ndarray:
+                  switch_height: float = 0.005) -> np.ndarray:
     """(4,) bool: the wheels that have left the ground or are leaving it, if any: those
     whose normal load f_n is below ``load_fraction`` of their static share f_0 (eq. 15).
 
@@ -183,8 +183,12 @@ def lifted_wheels(f_n, f_0, load_fraction: float, previous=None, heights=None,
     towards the missing wheel, so of two unloaded diagonal partners the lower one is in
     the air; without heights, the less loaded one relative to its share. The
     ``previous`` answer is kept while its wheel stays below the share, unless its partner
-    is below too and lower by more than ``switch_height`` (encoder and inclinometer noise
-    move a wheel's height by a fraction of a millimetre).
+    is below too and lower by more than ``switch_height``: encoder and inclinometer noise
+    move a wheel's height by a fraction of a millimetre, and where a step has raised one
+    corner (a twist: both partners hang a few millimetres above their ground) each push
+    moves the two heights by millimetres, so that a 2 mm threshold made the choice, and
+    the leg's ramp, start again every few steps (step_up: unloaded up to 0.13 s, 0.09 s
+    with 5 mm).
     """
     f_n, f_0 = _vector(f_n, 4, 'f_n'), _vector(f_0, 4, 'f_0')
     if not 0.0 <= load_fraction < 1.0:
