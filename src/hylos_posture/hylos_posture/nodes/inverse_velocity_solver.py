@@ -147,7 +147,7 @@ class InverseVelocitySolverCore:
         self.lift_descent = 0.3
         self.lift_descent_depth = 0.06
         self.lift_min_clearance = 0.12
-        self._descent_from = None   # m: the clearance when the lifted wheel was found
+        self._descent_from = None   # m: the clearance when a wheel was found lifted
         self.force_time_constant = 0.0
         self.align_steering = True   # re-steer before the wheels drive (model.locomotion)
         self.resteering = 'roll'     # meanwhile the wheels roll along their headings | wait
@@ -320,9 +320,8 @@ class InverseVelocitySolverCore:
                         xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2],
                                                 float(cmd_vel[2]),
                                                 np.asarray(pi_dot, float) - descent * Z_G)
-                else:
-                    self._descent_from = None
             elif self.lift_load_fraction > 0.0:
+                # Every wheel loaded again: the next lift comes down from where it starts.
                 self.confirmed_lifts(stamp, np.zeros(4, dtype=bool))
                 self._descent_from = None
             if traction:
