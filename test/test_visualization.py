@@ -37,32 +37,43 @@ pytestmark = pytest.mark.closed_loop
 
 def _watch_live(url: str, received: dict) -> None:
     """Subscribe to /tf over the Foxglove WebSocket protocol (the SDK's v1 and the older
-    name of the same protocol) and keep the first message."""
+    name of the same protocol) and keep the first message. Every /tf channel advertised is
+    subscribed (should the server advertise it again under a new id); what went wrong is
+    kept for the test's message: the error that ended the watch, the data frames seen."""
     from websockets.sync.client import connect
     deadline = time.monotonic() + LIVE_TIMEOUT
     protocols = ['foxglove.sdk.v1', 'foxglove.websocket.v1']
-    with connect(url, subprotocols=protocols, open_timeout=30) as ws:
-        subscribed = False
-        while time.monotonic() < deadline and 'tf' not in received:
-            try:
-                frame = ws.recv(timeout=1.0)
-            except TimeoutError:
-                continue
-            if isinstance(frame, str):
-                message = json.loads(frame)
-                received.setdefault('ops', []).append(message.get('op'))
-                if message.get('op') == 'advertise' and not subscribed:
+    received['frames'] = 0
+    try:
+        # No size limit: a latched robot_description or terrain may exceed the client's
+        # default 1 MiB, which would end the connection.
+        with connect(url, subprotocols=protocols, open_timeout=30, max_size=None) as ws:
+            subscriptions = {}
+            while time.monotonic() < deadline and 'tf' not in received:
+                try:
+                    frame = ws.recv(timeout=1.0)
+                except TimeoutError:
+                    continue
+                if isinstance(frame, str):
+                    message = json.loads(frame)
+                    received.setdefault('ops', []).append(message.get('op'))
+                    if message.get('op') != 'advertise':
+                        continue
                     for channel in message['channels']:
-                        if channel['topic'] == '/tf':
+                        if channel['topic'] == '/tf' and channel['id'] not in subscriptions:
                             received['channel'] = channel
+                            subscriptions[channel['id']] = len(subscriptions) + 7
                             ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                                {'id': 7, 'channelId': channel['id']}]}))
-                            subscribed = True
-                            received['subscribed_at'] = time.monotonic()
-            elif frame[0] == 0x01:   # message data: opcode, subscription id, log time
-                subscription, log_time = struct.unpack_from('<IQ', frame, 1)
-                if subscription == 7:
-                    received['tf'] = bytes(frame[13:])
+                                {'id': subscriptions[channel['id']],
+                                 'channelId': channel['id']}]}))
+                            received.setdefault('subscribed_at', time.monotonic())
+                elif frame[0] == 0x01:   # message data: opcode, subscription id, log time
+                    received['frames'] += 1
+                    subscription, log_time = struct.unpack_from('<IQ', frame, 1)
+                    if subscription in subscriptions.values():
+                        received['tf'] = bytes(frame[13:])
+    except Exception as error:  # noqa: BLE001 - reported by the test
+        received['error'] = repr(error)
 
 
 @pytest.fixture(scope='module')
@@ -231,6 +242,7 @@ def test_live_view_serves_tf_to_a_websocket_client(run):
     # When it failed (once, in CI): how long the run lasted after the subscription.
     served_for = received['run_ended_at'] - received['subscribed_at']
     assert 'tf' in received, (f'subscribed {served_for:.2f} s before the run ended',
+                              received.get('error'), received.get('frames'),
                               received.get('ops'), log)
     message = deserialize_message(received['tf'], TFMessage)
     assert {t.child_frame_id for t in message.transforms} & {'base_link', 'fl_link1'}
