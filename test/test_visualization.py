@@ -45,8 +45,8 @@ def _watch_live(url: str, received: dict) -> None:
     protocols = ['foxglove.sdk.v1', 'foxglove.websocket.v1']
     received['frames'] = 0
     try:
-        # No size limit: a latched robot_description or terrain may exceed the client's
-        # default 1 MiB, which would end the connection.
+        # No frame size limit: a frame over the client's default 1 MiB would end the
+        # connection, and the watch with it.
         with connect(url, subprotocols=protocols, open_timeout=30, max_size=None) as ws:
             subscriptions = {}
             while time.monotonic() < deadline and 'tf' not in received:

@@ -322,7 +322,7 @@ class InverseVelocitySolverCore:
                                                 np.asarray(pi_dot, float) - descent * Z_G)
             elif self.lift_load_fraction > 0.0:
                 # Every wheel loaded again: the next lift comes down from where it starts.
-                self.confirmed_lifts(stamp, np.zeros(4, dtype=bool))
+                self._lifted_since[:] = -1
                 self._descent_from = None
             if traction:
                 # The sideways share moves only a rolling wheel (a toe angle): frozen
