@@ -37,9 +37,10 @@ pytestmark = pytest.mark.closed_loop
 
 def _watch_live(url: str, received: dict) -> None:
     """Subscribe to /tf over the Foxglove WebSocket protocol (the SDK's v1 and the older
-    name of the same protocol) and keep the first message. Every /tf channel advertised is
-    subscribed (should the server advertise it again under a new id); what went wrong is
-    kept for the test's message: the error that ended the watch, the data frames seen."""
+    name of the same protocol) and keep the first message, and the topics of the first
+    advertisement. Every /tf channel advertised is subscribed (should the server advertise
+    it again under a new id); what went wrong is kept for the test's message: the error
+    that ended the watch, the data frames seen, the text ops (with a refusal's status)."""
     from websockets.sync.client import connect
     deadline = time.monotonic() + LIVE_TIMEOUT
     protocols = ['foxglove.sdk.v1', 'foxglove.websocket.v1']
@@ -56,9 +57,12 @@ def _watch_live(url: str, received: dict) -> None:
                     continue
                 if isinstance(frame, str):
                     message = json.loads(frame)
-                    received.setdefault('ops', []).append(message.get('op'))
+                    received.setdefault('ops', []).append(
+                        message.get('op') if message.get('op') != 'status' else message)
                     if message.get('op') != 'advertise':
                         continue
+                    received.setdefault('first_advertised',
+                                        [c['topic'] for c in message['channels']])
                     for channel in message['channels']:
                         if channel['topic'] == '/tf' and channel['id'] not in subscriptions:
                             received['channel'] = channel
@@ -239,7 +243,10 @@ def test_live_view_serves_tf_to_a_websocket_client(run):
     assert 'channel' in received, (received.get('ops'), log)
     assert received['channel']['encoding'] == 'cdr'
     assert received['channel']['schemaName'] == 'tf2_msgs/msg/TFMessage'
-    # When it failed (once, in CI): how long the run lasted after the subscription.
+    # Found at connection (the runner serves once the known topics' channels exist): a
+    # channel advertised to a connected client can refuse a subscription sent at once.
+    assert '/tf' in received['first_advertised'], received['first_advertised']
+    # How long the run lasted after the subscription.
     served_for = received['run_ended_at'] - received['subscribed_at']
     assert 'tf' in received, (f'subscribed {served_for:.2f} s before the run ended',
                               received.get('error'), received.get('frames'),

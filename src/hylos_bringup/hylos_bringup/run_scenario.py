@@ -192,9 +192,6 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
         if live is not None:
             from hylos_bringup.live_view import FoxgloveSink, Tee
             live_sink = FoxgloveSink(*live)
-            if not quiet:
-                print(f'[run_scenario] live view at ws://{live[0]}:{live_sink.port}',
-                      file=sys.stderr, flush=True)
         env = ros_environment(lease.domain_id, log_dir)
         rclpy.init(context=context, domain_id=lease.domain_id)
         # The recorder's per-message cost is the executor's wake-up: the suite's node and
@@ -218,6 +215,12 @@ def run(scenario: Scenario, output: Path, quiet: bool = False, video: bool = Fal
                                  on_clock)
         for topic, type_name in KNOWN_TOPICS.items():
             recorder.subscribe(topic, type_name)
+        if live_sink is not None:
+            # After the known topics' channels: a client finds them at connection.
+            live_sink.serve()
+            if not quiet:
+                print(f'[run_scenario] live view at ws://{live[0]}:{live_sink.port}',
+                      file=sys.stderr, flush=True)
 
         def on_truth(data: bytes) -> None:
             msg = deserialize_message(data, odometry_cls)
