@@ -21,11 +21,26 @@ def pytest_addoption(parser):
                      help='long variants: 10^4 fuzzed messages per input topic (test_fuzz)')
 
 
+# Worker seconds of the longest files in the parallel run (2 workers on the 2-core
+# machine, --durations=0, 2026-12-21): scripts/test.sh hands the files to its workers
+# in this order, longest first, so that the short ones fill in at the end instead of one
+# long file running on alone. Only the order depends on it: a file missing here (or a
+# figure gone stale) costs time, never a test.
+WORKER_SECONDS = {
+    'test_scenarios_closed_loop.py': 301, 'test_scenarios_slopes.py': 266,
+    'test_scenarios_curved.py': 185, 'test_scenarios_steps.py': 140,
+    'test_signals.py': 138, 'test_faults.py': 126, 'test_scenarios_locomotion.py': 125,
+    'test_teleop.py': 89, 'test_scenarios_stability.py': 81, 'test_inprocess.py': 58,
+    'test_campaign.py': 54, 'test_visualization.py': 25, 'test_fuzz.py': 16,
+}
+
+
 def pytest_collection_modifyitems(config, items):
-    """Files with closed-loop runs first, then topic-level ones, then the rest (each file's
-    tests together, in their order): scripts/test.sh's workers start on the long files and
-    the short ones fill in around them, instead of one long file running on alone at the
-    end."""
+    """The files of WORKER_SECONDS first, longest first; then the other files with
+    closed-loop runs, the topic-level ones and the rest (each file's tests together, in
+    their order). scripts/test.sh keeps this order for its workers
+    (``--no-loadscope-reorder``: pytest-xdist would otherwise order the files by their
+    number of tests, which put a one-test two-minute file last)."""
     rank = {}
     for item in items:
         kind = 0 if item.get_closest_marker('closed_loop') else \
@@ -34,7 +49,8 @@ def pytest_collection_modifyitems(config, items):
     first = {}
     for index, item in enumerate(items):
         first.setdefault(item.path, index)
-    items.sort(key=lambda item: (rank[item.path], first[item.path]))
+    items.sort(key=lambda item: (-WORKER_SECONDS.get(item.path.name, 0), rank[item.path],
+                                 first[item.path]))
 
 
 def pytest_unconfigure(config):

@@ -4,10 +4,11 @@
 #
 # Without arguments pytest runs twice: every test but the `serial` ones on
 # HYLOS_TEST_WORKERS workers (default 2, pytest-xdist; one test file per worker at a
-# time, so a file's module fixtures run once), then the `serial` ones (timing-sensitive:
-# real-time rigs, kill times) alone on the machine. Arguments go to one plain pytest run
-# instead, over the files they name, or over src and test when they name none
-# (`bash scripts/test.sh -m 'not closed_loop'`, `bash scripts/test.sh test/test_docs.py`).
+# time, so a file's module fixtures run once; longest first, conftest.py), then the
+# `serial` ones (timing-sensitive: real-time rigs) alone on the machine. Arguments go to
+# one plain pytest run instead, over the files they name, or over src and test when they
+# name none (`bash scripts/test.sh -m 'not closed_loop'`,
+# `bash scripts/test.sh test/test_docs.py`).
 set -eo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$HYLOS_ROOT"
@@ -29,7 +30,7 @@ if [ "$#" -gt 0 ]; then
 fi
 workers=${HYLOS_TEST_WORKERS:-2}
 echo "[test] pytest on $workers workers: every test but the serial ones"
-"${PYTEST[@]}" -n "$workers" --dist loadfile -m 'not serial' src test
+"${PYTEST[@]}" -n "$workers" --dist loadfile --no-loadscope-reorder -m 'not serial' src test
 parallel=$?
 echo '[test] pytest alone: the serial tests'
 "${PYTEST[@]}" -m serial src test

@@ -19,8 +19,10 @@ from hylos_testing.pipeline import (
     straight_scenario,
 )
 
-# Kill times are read on the bridge's clock in real time too: alone on the cores (serial).
-pytestmark = [pytest.mark.closed_loop, pytest.mark.serial]
+pytestmark = pytest.mark.closed_loop
+# In real time the kill times are read on a bridge that runs at wall pace: alone on the
+# cores (serial). In lock-step the sim waits for the nodes, the load only slows it.
+MODES = ('lockstep', pytest.param('realtime', marks=pytest.mark.serial))
 
 STOPPED = 0.01        # m/s: the rover stands
 MOVING = 0.03         # m/s: it drives again
@@ -110,7 +112,7 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
     return stop, rig.moving_again(restarted, MOVING)
 
 
-@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+@pytest.mark.parametrize('mode', MODES)
 def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     # Exact sensors: with the default sensor noise the rover stops as soon (0.55 s after
     # the trajectory controller's kill, measured), but standing it dithers at up to
