@@ -444,6 +444,47 @@ def test_non_finite_values_are_found_in_nested_arrays_and_lists_of_messages(tmp_
                      '/joint_states': ['velocity']}
 
 
+def test_the_quick_finite_check_agrees_with_the_field_walk(tmp_path):
+    """_all_finite (one sum of a class's float scalars, its arrays, its sequences) against
+    the field-by-field walk, one non-finite value at a time in every place of an Odometry,
+    a TFMessage and a JointState as read_bag decodes them; finite values whose sum
+    overflows are no non-finite field."""
+    from geometry_msgs.msg import TransformStamped
+
+    from tf2_msgs.msg import TFMessage
+    cases = []
+    for value in (math.nan, math.inf, -math.inf):
+        odometry = Odometry()
+        odometry.twist.twist.angular.z = value
+        cases.append((odometry, ['twist.twist.angular.z']))
+        odometry = Odometry()
+        odometry.pose.covariance[35] = value
+        cases.append((odometry, ['pose.covariance']))
+        tf = TFMessage(transforms=[TransformStamped() for _ in range(3)])
+        tf.transforms[2].transform.rotation.w = value
+        cases.append((tf, ['transforms[].transform.rotation.w']))
+        cases.append((_joint_state(0.1, [0.0] * 16, [0.0] * 3 + [value] + [0.0] * 12),
+                      ['velocity']))
+    huge = Odometry()
+    huge.pose.pose.position.x = huge.pose.pose.position.y = 1e308
+    cases += [(huge, []), (Odometry(), []), (TFMessage(), []),
+              (TFMessage(transforms=[TransformStamped()]), [])]
+    path = tmp_path / 'bag_0.mcap'
+    with BagWriter(path) as bag:
+        for index, (msg, _) in enumerate(cases):
+            topic = f'/case_{index}'
+            bag.add_channel(topic, type(msg).__module__.split('.')[0] + '/msg/'
+                            + type(msg).__name__)
+            bag.write(topic, serialize_message(msg), index)
+    decoded = {topic: msg for topic, _, _, msg, _ in read_bag(path)}
+    for index, (_, expected) in enumerate(cases):
+        msg = decoded[f'/case_{index}']
+        assert analysis._finite_fields(msg) == expected, index
+        # The overflowing sum is a false alarm of the quick check, which the walk settles.
+        overflow = index == len(cases) - 4
+        assert analysis._all_finite(msg) == (not expected and not overflow), index
+
+
 
 def test_a_nan_parameter_value_is_not_a_non_finite_message(tmp_path):
     """The bridge declares the doubles it does not use as NaN (terrain.cell_size on a

@@ -10,6 +10,7 @@ odometry drift, which measures the estimator against the truth.
 import array
 import csv
 import math
+import operator
 from collections import defaultdict
 from pathlib import Path
 
@@ -51,6 +52,8 @@ def _rpy(q) -> tuple[float, float, float]:
 
 def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '') -> list[str]:
     """Names of the float fields of a message that hold NaN or infinity."""
+    if not prefix and _all_finite(message):
+        return []
     bad = []
     for name in _float_bearing(message):
         value = getattr(message, name)
@@ -70,6 +73,63 @@ def _finite_fields(message, allowed_nan: set[str] = frozenset(), prefix: str = '
         else:   # a nested message (_float_bearing left out ints, strings and bools)
             bad.extend(_finite_fields(value, allowed_nan, f'{path}.'))
     return bad
+
+
+def _all_finite(message) -> bool:
+    """Whether every float of a message is finite, by its class's float scalars summed in
+    one go (NaN or infinity makes the sum non-finite; a false alarm, finite values whose
+    sum overflows, is settled by :func:`_finite_fields`' field-by-field walk), its float
+    arrays and its sequences of messages: the check read_run makes on every message."""
+    scalars, arrays, sequences = _float_plan(message)
+    if scalars is not None and not math.isfinite(sum(scalars(message), 0.0)):
+        return False
+    for get in arrays:
+        numbers = np.asarray(get(message))
+        if numbers.dtype.kind == 'f' and not np.isfinite(numbers).all():
+            return False
+    for get in sequences:
+        items = get(message)
+        if items and isinstance(items[0], (float, int)):
+            if not np.isfinite(np.asarray(items, dtype=float)).all():
+                return False
+        elif items and not isinstance(items[0], str):
+            if not all(_all_finite(item) for item in items):
+                return False
+    return True
+
+
+# Per message class: the getter of its float scalars at any depth of nested messages (one
+# attrgetter, a tuple), and those of its float arrays and its sequences, from one instance
+# as _float_bearing decides (an empty sequence's items are looked at when it has some).
+_FLOAT_PLANS: dict[type, tuple] = {}
+
+
+def _float_plan(message) -> tuple:
+    plan = _FLOAT_PLANS.get(type(message))
+    if plan is None:
+        scalars, arrays, sequences = [], [], []
+
+        def walk(msg, prefix: str) -> None:
+            for name in _float_bearing(msg):
+                value, path = getattr(msg, name), prefix + name
+                if isinstance(value, float):
+                    scalars.append(path)
+                elif isinstance(value, (list, tuple)) and (not value or not isinstance(
+                        value[0], (float, int, str))):
+                    sequences.append(path)
+                elif isinstance(value, (list, tuple, np.ndarray, array.array)):
+                    arrays.append(path)
+                else:
+                    walk(value, path + '.')
+
+        walk(message, '')
+        getter = operator.attrgetter(*scalars) if scalars else None
+        plan = ((getter if len(scalars) > 1 else (lambda m, g=getter: (g(m),)))
+                if getter else None,
+                [operator.attrgetter(p) for p in arrays],
+                [operator.attrgetter(p) for p in sequences])
+        _FLOAT_PLANS[type(message)] = plan
+    return plan
 
 
 # Per message class, the fields that can hold a float: a field's type is the message
@@ -145,7 +205,9 @@ def read_run(bag_path: str | Path, namespace: str = '', end_time: float | None =
     series = new_series()
     counts, nan_topics = defaultdict(int), defaultdict(int)
     clock_sent, clock_sim, slips = [], [], []
-    for topic, _, _, msg, sent_ns in read_bag(bag_path):
+    # In the file's order: the runner's bags are written in log-time order, and what is
+    # read here is keyed by stamps.
+    for topic, _, _, msg, sent_ns in read_bag(bag_path, log_time_order=False):
         counts[topic] += 1
         name = topic[len(prefix):] if topic.startswith(prefix) else topic
         if name == 'joint_commands':

@@ -129,9 +129,11 @@ def write_metadata(bag: BagWriter) -> Path:
     return path
 
 
-def read_bag(path: str | Path, topics: Iterable[str] | None = None
-             ) -> Iterator[tuple[str, str, int, object, int]]:
-    """(topic, type name, log time ns, message, publish time ns) in log-time order.
+def read_bag(path: str | Path, topics: Iterable[str] | None = None,
+             log_time_order: bool = True) -> Iterator[tuple[str, str, int, object, int]]:
+    """(topic, type name, log time ns, message, publish time ns) in log-time order, or in
+    the file's order (``log_time_order`` False: the same for a bag BagWriter wrote, whose
+    log times never decrease, without the reader's merge of every message through a heap).
 
     The messages come from rosbags' pure-Python CDR decoder for Jazzy's types: dataclasses
     with the ROS message's fields (float arrays as numpy arrays), a third to a half of
@@ -146,7 +148,8 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None
     with open(path, 'rb') as stream:
         reader = make_reader(stream)
         for schema, channel, message in reader.iter_messages(
-                topics=None if wanted is None else sorted(wanted), log_time_order=True):
+                topics=None if wanted is None else sorted(wanted),
+                log_time_order=log_time_order):
             decoded = None
             if schema.name in store.types:
                 try:
