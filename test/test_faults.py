@@ -112,6 +112,9 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
     return stop, rig.moving_again(restarted, MOVING)
 
 
+# The hang guard, not a figure: the lock-step run took 202 s beside the other tests (120 s
+# alone); every wait inside is bounded on its own.
+@pytest.mark.timeout(600)
 @pytest.mark.parametrize('mode', MODES)
 def test_kill_and_restart_each_process_mid_run(mode, tmp_path):
     # Exact sensors: with the default sensor noise the rover stops as soon (0.55 s after
