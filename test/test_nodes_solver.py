@@ -103,7 +103,11 @@ def test_stale_cmd_vel_stops_the_horizontal_motion_only(rig):
         ages.append((stamp - t0, u))
     assert sum(age <= 500 * MS for age, _ in ages) >= 3
     for age, u in ages:
-        assert np.any(u.reshape(4, 3)[:, :2] != 0.0)  # the posture is still controlled
+        # The posture is still controlled. Once in CI (load beyond the cores: the real-time
+        # rigs before it measured 2.2 to 2.6 CPU s per sim s) every rate of some step was
+        # zero, cause not found: the step's age and the solver's log say more next time.
+        assert np.any(u.reshape(4, 3)[:, :2] != 0.0), (age, [a for a, _ in ages],
+                                                       rig.log_tails())
         # 0.1 m/s forward is 1.67 rad/s at the wheels; the roll alone needs about 0.2.
         if age <= 500 * MS:
             assert np.all(np.abs(u[2::3]) > 1.0), age

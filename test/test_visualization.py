@@ -37,7 +37,7 @@ pytestmark = pytest.mark.closed_loop
 
 def _watch_live(url: str, received: dict) -> None:
     """Subscribe to /tf over the Foxglove WebSocket protocol (the SDK's v1 and the older
-    name of the same protocol) and keep the first message, and the topics of the first
+    name of the same protocol) and keep the first message, and the topics of each
     advertisement. Every /tf channel advertised is subscribed (should the server advertise
     it again under a new id); what went wrong is kept for the test's message: the error
     that ended the watch, the data frames seen, the text ops (with a refusal's status)."""
@@ -61,8 +61,8 @@ def _watch_live(url: str, received: dict) -> None:
                         message.get('op') if message.get('op') != 'status' else message)
                     if message.get('op') != 'advertise':
                         continue
-                    received.setdefault('first_advertised',
-                                        [c['topic'] for c in message['channels']])
+                    received.setdefault('advertised', []).append(
+                        [c['topic'] for c in message['channels']])
                     for channel in message['channels']:
                         if channel['topic'] == '/tf' and channel['id'] not in subscriptions:
                             received['channel'] = channel
@@ -243,9 +243,11 @@ def test_live_view_serves_tf_to_a_websocket_client(run):
     assert 'channel' in received, (received.get('ops'), log)
     assert received['channel']['encoding'] == 'cdr'
     assert received['channel']['schemaName'] == 'tf2_msgs/msg/TFMessage'
-    # Found at connection (the runner serves once the known topics' channels exist): a
-    # channel advertised to a connected client can refuse a subscription sent at once.
-    assert '/tf' in received['first_advertised'], received['first_advertised']
+    # Every channel found at connection, in one advertisement (the runner serves once the
+    # channels of the suite's topics exist): a channel advertised to a connected client
+    # can refuse a subscription sent at once (docs/visualization.md).
+    first, *later = received['advertised']
+    assert '/tf' in first and not later, later
     # How long the run lasted after the subscription.
     served_for = received['run_ended_at'] - received['subscribed_at']
     assert 'tf' in received, (f'subscribed {served_for:.2f} s before the run ended',

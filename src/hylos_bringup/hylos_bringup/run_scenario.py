@@ -68,6 +68,17 @@ KNOWN_TOPICS = {
     'terrain': 'visualization_msgs/msg/Marker',
     **{f'contact_forces/{leg}': 'geometry_msgs/msg/WrenchStamped'
        for leg in ('fl', 'fr', 'rl', 'rr')},
+    # The rest of the suite's graph, which discovery would find once the nodes are up:
+    # known here, their live-view channels exist before a client can connect
+    # (hylos_bringup.live_view.FoxgloveSink.serve).
+    'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    'stability_margin': 'sensor_msgs/msg/JointState',
+    'tracking_error': 'sensor_msgs/msg/JointState',
+    'posture_setpoint': 'sensor_msgs/msg/JointState',
+    'leg_velocity_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    'steering_position_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/rosout': 'rcl_interfaces/msg/Log',
+    '/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
 }
 START_TIMEOUT = 60.0     # wall s for the processes to join the graph (2 loaded cores)
 STALL_TIMEOUT = 30.0     # wall s without simulated time advancing
