@@ -30,7 +30,7 @@ WORKER_SECONDS = {
     'test_scenarios_closed_loop.py': 301, 'test_scenarios_slopes.py': 266,
     'test_scenarios_curved.py': 185, 'test_scenarios_steps.py': 140,
     'test_signals.py': 138, 'test_faults.py': 126, 'test_scenarios_locomotion.py': 125,
-    'test_teleop.py': 89, 'test_scenarios_stability.py': 81, 'test_inprocess.py': 58,
+    'test_teleop.py': 89, 'test_scenarios_stability.py': 104, 'test_inprocess.py': 58,
     'test_campaign.py': 54, 'test_visualization.py': 25, 'test_fuzz.py': 16,
 }
 

@@ -45,13 +45,13 @@ def scenario_document(name: str) -> dict:
     return document
 
 
-def run(tmp: Path, name: str, mode: str) -> dict:
+def run(tmp: Path, name: str, mode: str, *options) -> dict:
     document = scenario_document(name)
     document['posture'] = {'mode': mode}
     document['metrics'] = {**document.get('metrics', {}), 'settle_time': SETTLE}
     path = tmp / f'{name}_{mode}.yaml'
     path.write_text(yaml.safe_dump(document))
-    return run_summary(path, tmp / 'results', *IN_PROCESS)
+    return run_summary(path, tmp / 'results', *IN_PROCESS, *options)
 
 
 # On step_up (0.03 m under the left track) the wheels' sensors read under 3 N for 0.28 s
@@ -85,7 +85,8 @@ def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_s
         print(f"\n{name} {mode}: stance margin min {s['stance_margin_min_deg']:.2f} deg, "
               f"margin min {s['stability_margin_min_deg']:.2f} deg, unloaded longest "
               f"{s['lift_off_max_s']:.2f} s, total {s['lift_off_total_s']:.2f} s, |roll| "
-              f"{s['roll_abs_max_deg']:.2f} deg, tipped {s['tipped_over']}")
+              f"{s['roll_abs_max_deg']:.2f} deg, |pitch| {s['pitch_abs_max_deg']:.2f} deg, "
+              f"tipped {s['tipped_over']}")
     assert not stability['tipped_over'] and not nominal['tipped_over']
     assert stability['windows']['stance_margin_min_deg'][0] >= SETTLE
     # The gain a lower centre of mass gives on level ground is 6 deg (39.8 against 33.9):
@@ -100,3 +101,22 @@ def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_s
     # And the path as well kept (the cross slope's own error is 8 cm in either mode: the
     # rover slides downhill between the cross-track corrections).
     assert stability['final_position_error_m'] <= nominal['final_position_error_m'] + 0.03
+
+
+# Rough ground tilts the contact plane by 2 to 3 deg under the rover, where the margin
+# hardly depends on the attitude: with the attitude as cheap as the other coordinates
+# (model.stability_posture's COST) the platform drove pitched by 27.9 and 26.4 deg on the
+# seeds 895 and 364 (0.5 deg on the scenario's own seed, 7), for no margin (38.8 deg with
+# and without the pitch).
+@pytest.mark.parametrize('seed', [7, 364, 895])
+def test_stability_keeps_the_platform_near_level_on_rough_ground(tmp_path, seed):
+    summary = run(tmp_path, 'rough', 'stability', '--seed', seed)
+    print(f"\nrough stability, seed {seed}: motion |pitch| max "
+          f"{summary['motion_pitch_error_max_deg']:.2f} deg, |roll| max "
+          f"{summary['motion_roll_error_max_deg']:.2f} deg, stance margin min "
+          f"{summary['stance_margin_min_deg']:.2f} deg")
+    assert not summary['tipped_over']
+    # Within 3 deg of level in pitch; in roll within 5 (it leans into the plane's tilt by
+    # half of it, as across a slope).
+    assert summary['motion_pitch_error_max_deg'] <= MARGIN * 3.0
+    assert summary['motion_roll_error_max_deg'] <= MARGIN * 5.0

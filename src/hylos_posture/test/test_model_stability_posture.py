@@ -150,6 +150,23 @@ def test_the_stability_posture_lowers_the_platform_and_leans_into_a_cross_slope(
     assert across.margin >= level.margin - math.radians(6.0)
 
 
+@pytest.mark.parametrize('tilt', [(0.05, 0.03), (-0.04, 0.06), (0.02, -0.08), (0.05, 0.0)])
+def test_a_gently_tilted_ground_keeps_the_platform_near_level(tilt):
+    """Rough ground tilts the contact plane by a few degrees: the margin hardly depends on
+    the attitude there, and the posture must not wander to the edge of the tilt range
+    (with the attitude costing as much as the other coordinates it pitched by 22 to 28 deg
+    on three of these planes, for 0.3 deg of margin)."""
+    ground = rotation_matrix(*tilt) @ LEVEL
+    found = stability_posture(GEOMETRY, ground, NOMINAL)
+    roll, pitch = parallel_attitude(ground)
+    for value, parallel in zip(found.posture[:2], (roll, pitch), strict=True):
+        # Between level and parallel to the ground, or at most 2 deg beyond either.
+        low, high = sorted((0.0, parallel))
+        assert low - math.radians(2.0) <= value <= high + math.radians(2.0)
+    assert found.margin >= stability_posture(GEOMETRY, LEVEL, NOMINAL).margin - \
+        math.radians(1.0)
+
+
 def test_a_warm_start_on_the_same_plane_finds_the_same_posture_at_a_fraction_of_the_cost():
     cold = stability_posture(GEOMETRY, CROSS_20, NOMINAL)
     warm = stability_posture(GEOMETRY, CROSS_20, NOMINAL, start=cold.coordinates)

@@ -1,14 +1,17 @@
 """The posture of the largest force-angle margin: the posture mode ``stability``
-(docs/posture.md, "The stability posture").
+(docs/model.md, "The stability posture").
 
 Beyond the paper, whose sec. 4.2 leaves the choice of pi_d open. On the current contact
 plane (normal N in the yaw-aligned world frame), among the postures whose legs are inside
 their joint limits less a margin, whose centre G stays at least ``min_clearance`` above
 the plane and whose static contact forces (eq. 15, least norm) stay inside the friction
 cone, this is the posture of the largest force-angle margin (Papadopoulos and Rey 1996,
-:mod:`.stability`) of the weight over the four contact points, less a small cost for
-each coordinate moved away from the nominal posture pi_n (COST rad per range: a move
-that gains less than that stays where the paper puts it).
+:mod:`.stability`) of the weight over the four contact points, less a cost for each
+coordinate moved away from the nominal posture pi_n (COST, rad of margin per range: a
+move that gains less than that stays where the paper puts it). The attitude costs five
+times more than the other coordinates: the margin hardly depends on it away from a cross
+slope (0.4 deg more at 28 deg of pitch than level), and at the cost of z_g and the e_i a
+ground tilted by 3 deg made that gain win: the platform pitched by 27 deg on rough ground.
 
 A posture is searched in five coordinates: roll and pitch about the platform parallel to
 the plane, z_g between ``min_clearance`` and the nominal clearance, and
@@ -33,7 +36,9 @@ from .statics import contact_forces
 
 COARSE = 5                 # points per coordinate of the first grid, over the whole box
 RESOLUTION = 1.0 / 64.0    # last step, as a share of each coordinate's range
-COST = 0.02                # rad of margin per coordinate moved across its whole range
+# rad of margin per coordinate (roll, pitch, z_g, shift, spread) moved across its whole
+# range from pi_n.
+COST = np.array([0.1, 0.1, 0.02, 0.02, 0.02])
 # The support polygon, counter-clockwise seen from above: fl, rl, rr, fr.
 POLYGON = (0, 2, 3, 1)
 
@@ -178,7 +183,7 @@ class _Box:
         weight = weight_directions(postures[:, 0], postures[:, 1])
         with np.errstate(invalid='ignore', divide='ignore'):
             margin = force_angle_margins(points, com, weight)
-        cost = COST * (np.abs(x - self.reference) / self.width).sum(axis=1)
+        cost = (COST * np.abs(x - self.reference) / self.width).sum(axis=1)
         ok = legs.within & np.isfinite(margin)
         return np.where(ok, margin - cost, -np.inf), margin, legs
 
