@@ -361,7 +361,9 @@ class HylosWorld:
         return rests
 
     def spawn(self, x: float, y: float, yaw: float) -> None:
-        """Place the rover at (x, y, yaw) at rest on the ground, every wheel touching.
+        """Place the rover at (x, y, yaw) at rest on the ground, every wheel touching:
+        base_link (G) at (x, y) seen from above, so that the world pose of base_link is the
+        start pose the odometry starts at (DESIGN.md section 3, docs/design.md).
 
         The platform is parallel to the plane that best fits the rest heights of the four
         wheel centres, with G at the nominal height above it (the nominal wheel centre
@@ -391,7 +393,9 @@ class HylosWorld:
             normal = np.array([-b, -cc, 1.0]) / math.sqrt(1.0 + b * b + cc * cc)
             roll, pitch = _roll_pitch_from_normal(normal, yaw)
             rotation = rotation_matrix(roll, pitch, yaw)
-            origin = np.array([x, y, a + b * x + cc * y]) + height * normal
+            # G straight above (x, y): the foot of its normal lies uphill of it.
+            foot = np.array([x, y]) - height * normal[:2]
+            origin = np.array([*foot, a + b * foot[0] + cc * foot[1]]) + height * normal
             # Each wheel centre along the platform's z axis from its nominal place, down to
             # its own rest height: z_world(p + s e_z) = rest.
             base = origin + nominal @ rotation.T

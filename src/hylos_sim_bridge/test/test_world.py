@@ -111,6 +111,22 @@ def test_at_rest_on_a_slope_friction_holds_the_weight_in_base_link():
         world.close()
 
 
+@pytest.mark.parametrize('yaw', [0.0, 1.0, -2.5])
+def test_spawn_puts_base_link_at_the_start_pose_on_a_slope(yaw):
+    """The odometry starts at the start pose (docs/design.md, "Conventions"), so base_link
+    must be there in the world: on a 30 deg slope G stands z_g sin 30 deg = 0.13 m
+    downhill of the foot of its normal, which is where the rover was placed before."""
+    world = HylosWorld(GEOMETRY, make_terrain('slope', {'angle': math.radians(30.0),
+                                                        'direction': 0.785}))
+    try:
+        world.spawn(0.3, -0.2, yaw)
+        reading = world.read()
+        assert np.linalg.norm(reading.position[:2] - [0.3, -0.2]) < 0.005, reading.position
+        assert reading.rpy[2] == pytest.approx(yaw, abs=0.01)
+    finally:
+        world.close()
+
+
 def test_wheels_only_roll_r_omega_t_straight_ahead():
     world = HylosWorld(GEOMETRY)
     try:
