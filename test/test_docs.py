@@ -88,3 +88,29 @@ def test_the_check_catches_a_copied_section_a_long_paragraph_and_a_table_row():
     fence = '```bash\n' + '\n'.join(f'{c}     # comment' for c in SETUP_COMMANDS) + '\n```\n'
     assert not copied_blocks(fence * 4, fence * 4)
     assert not copied_blocks('short line\n' * 10, 'other line\n' * 10)
+
+
+CITED = re.compile(r'docs/([A-Za-z0-9_]+)\.md')
+
+
+def cited_docs(root: Path) -> dict[str, list[str]]:
+    """Each docs/<name>.md cited in the sources, configs, scripts and docs: where."""
+    cited = {}
+    for folder in ('src', 'test', 'bench', 'scripts', 'docs'):
+        for path in sorted((root / folder).rglob('*')):
+            if path.suffix not in ('.py', '.yaml', '.md', '.sh', '.xml') or not path.is_file():
+                continue
+            for name in CITED.findall(path.read_text(errors='replace')):
+                cited.setdefault(name, []).append(str(path.relative_to(root)))
+    for name in CITED.findall((root / 'README.md').read_text()):
+        cited.setdefault(name, []).append('README.md')
+    return cited
+
+
+def test_every_cited_doc_exists():
+    """The code cites the docs for its contract (a docstring's "docs/nodes.md, ..."): a
+    renamed or merged doc must not leave a citation pointing nowhere (two pointed at a
+    posture doc that never existed)."""
+    missing = {name: where for name, where in cited_docs(ROOT).items()
+               if not (ROOT / 'docs' / f'{name}.md').is_file()}
+    assert not missing, missing

@@ -23,7 +23,7 @@ posture_controller:
     gains: [10.0, 10.0, 3.0, 2.0, 2.0, 2.0, 2.0]  # K_pi (1/s): roll pitch z_g e_fl..e_rr
     rate_limits: [0.6, 0.6, 0.1, 0.05, 0.05, 0.05, 0.05]  # rad/s, m/s
     slope_threshold: 0.005            # rad of slope-angle change before pi_s is recomputed
-    # stability mode (docs/posture.md): lowest z_g (m), roll/pitch range about the plane
+    # stability mode (docs/model.md): lowest z_g (m), roll/pitch range about the plane
     # (rad), joint-limit margin (rad), mu, ground-normal change before a new search, its
     # low-pass time constant (s)
     stability_min_clearance: 0.2
