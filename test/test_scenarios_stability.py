@@ -54,25 +54,24 @@ def run(tmp: Path, name: str, mode: str, *options) -> dict:
     return run_summary(path, tmp / 'results', *IN_PROCESS, *options)
 
 
-# On step_up (0.03 m under the left track) the wheels' sensors read under 3 N for 0.28 s
-# in sum in stability against 0.33 s with the nominal posture, not the three quarters the
-# test asks (longest 0.10 against 0.09 s; margin with four wheels down 38.5 against 32.0
-# deg): the stability posture leans into the tilt of the two-level ground, which takes
-# load off the wheels the step unloads.
+# Neither step scenario gets the wheels back 25 % sooner in stability than in nominal, in
+# sum (2026-12-21, four runs each on this machine and in CI; the runs are chaotic): on
+# step_up 0.28 to 0.35 s against 0.31 to 0.33 s (0.85 to 1.13 of it), on step_down 0.73
+# to 0.90 s against 1.02 to 1.17 s (0.63 to 0.88). In both modes the centre of mass sits
+# where the stance's diagonals cross, so a wheel in the air unloads its diagonal partner
+# too; the lifted-wheel response (the leg and the platform's descent) is the same in both
+# modes, and the stability posture plans on the four-wheel contact plane, low-passed over
+# 1 s. Keeping the partner loaded would take a posture planned on the three grounded
+# wheels within the event of 0.1 to 0.3 s: a lean at the roll rate limit (0.6 rad/s, 2 cm
+# of G in 0.2 s; the e_i at 0.05 m/s move it 1 cm), from the contact forces, which the
+# posture controller does not read. Not strict: on some runs step_down passes.
 STEP_UP_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_up the '
-                                 'wheels are unloaded 0.28 s in sum in stability against '
-                                 '0.33 s nominal, not three quarters of it')
-
-
-# On step_down the stability posture gets the wheels back sooner (longest 0.25 against
-# 0.31 s, 0.87 against 1.17 s in sum), but by 26 %, at the three quarters the test asks:
-# the lifted wheel's leg and the platform's descent are the same in both modes, and what
-# stability saves is the diagonal partner's load once its lean has moved the centre of
-# mass off the diagonal (after the first drop, not before it). Not strict: on this machine
-# the case passes at 0.74 of nominal's sum.
+                                 'wheels are unloaded 0.28-0.35 s in sum in stability '
+                                 'against 0.31-0.33 s nominal, not three quarters of it')
 STEP_DOWN_EDGE = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_down the '
-                                   'wheels are unloaded 0.87 s in sum in stability against '
-                                   '1.17 s nominal, 0.74 of it: at the bound')
+                                   'wheels are unloaded 0.73-0.90 s in sum in stability '
+                                   'against 1.02-1.17 s nominal, 0.63-0.88 of it: around '
+                                   'the three quarters')
 
 
 @pytest.mark.parametrize('name', [pytest.param('step_down', marks=STEP_DOWN_EDGE),
