@@ -56,7 +56,7 @@ def run(tmp: Path, name: str, mode: str, *options) -> dict:
 
 # Neither step scenario gets the wheels back 25 % sooner in stability than in nominal, in
 # sum (2026-12-21, four runs each on this machine and in CI; the runs are chaotic): on
-# step_up 0.28 to 0.35 s against 0.31 to 0.33 s (0.85 to 1.13 of it), on step_down 0.73
+# step_up 0.28 to 0.35 s against 0.31 to 0.36 s (0.85 to 1.13 of it), on step_down 0.73
 # to 0.90 s against 1.02 to 1.17 s (0.63 to 0.88). In both modes the centre of mass sits
 # where the stance's diagonals cross, so a wheel in the air unloads its diagonal partner
 # too; the lifted-wheel response (the leg and the platform's descent) is the same in both
@@ -67,7 +67,7 @@ def run(tmp: Path, name: str, mode: str, *options) -> dict:
 # posture controller does not read. Not strict: on some runs step_down passes.
 STEP_UP_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_up the '
                                  'wheels are unloaded 0.28-0.35 s in sum in stability '
-                                 'against 0.31-0.33 s nominal, not three quarters of it')
+                                 'against 0.31-0.36 s nominal, not three quarters of it')
 STEP_DOWN_EDGE = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_down the '
                                    'wheels are unloaded 0.73-0.90 s in sum in stability '
                                    'against 1.02-1.17 s nominal, 0.63-0.88 of it: around '
