@@ -114,8 +114,9 @@ def test_at_rest_on_a_slope_friction_holds_the_weight_in_base_link():
 @pytest.mark.parametrize('yaw', [0.0, 1.0, -2.5])
 def test_spawn_puts_base_link_at_the_start_pose_on_a_slope(yaw):
     """The odometry starts at the start pose (docs/design.md, "Conventions"), so base_link
-    must be there in the world: on a 30 deg slope G stands z_g sin 30 deg = 0.13 m
-    downhill of the foot of its normal, which is where the rover was placed before."""
+    must be there in the world: on a 30 deg slope G, 0.20 m above the wheel centres' plane,
+    stands 0.20 sin 30 deg = 0.10 m downhill of the foot of its normal on that plane,
+    which is where the rover was placed before (0.098 m off)."""
     world = HylosWorld(GEOMETRY, make_terrain('slope', {'angle': math.radians(30.0),
                                                         'direction': 0.785}))
     try:

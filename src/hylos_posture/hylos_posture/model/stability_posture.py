@@ -10,8 +10,9 @@ cone, this is the posture of the largest force-angle margin (Papadopoulos and Re
 coordinate moved away from the nominal posture pi_n (COST, rad of margin per range: a
 move that gains less than that stays where the paper puts it). The attitude costs five
 times more than the other coordinates: the margin hardly depends on it away from a cross
-slope (0.4 deg more at 28 deg of pitch than level), and at the cost of z_g and the e_i a
-ground tilted by 3 deg made that gain win: the platform pitched by 27 deg on rough ground.
+slope (0.4 deg more at 28 deg of pitch than level), and costing as much as z_g and the
+e_i, that gain won on ground tilted by 3 deg: the platform pitched by 27 deg on rough
+ground.
 
 A posture is searched in five coordinates: roll and pitch about the platform parallel to
 the plane, z_g between ``min_clearance`` and the nominal clearance, and
