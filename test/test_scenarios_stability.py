@@ -97,8 +97,9 @@ def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_s
     assert stability['lift_off_total_s'] <= nominal['lift_off_total_s'] + 0.05
     if nominal['lift_off_total_s'] > 0.3:
         assert stability['lift_off_total_s'] <= MARGIN * nominal['lift_off_total_s']
-    # And the path as well kept (the cross slope's own error is 8 cm in either mode: the
-    # rover slides downhill between the cross-track corrections).
+    # And the path as well kept (on the cross slope the rover slides 9 to 14 cm downhill
+    # during the motion, which the cross-track loop makes up: final error 1.1 cm nominal,
+    # 2.8 cm stability).
     assert stability['final_position_error_m'] <= nominal['final_position_error_m'] + 0.03
 
 
