@@ -11,11 +11,9 @@ carried no load. A wheel in the air leaves the centre of mass near the diagonal 
 other three in either mode, so the margin of those moments is reported, not compared.
 """
 
-from pathlib import Path
-
 import pytest
 import yaml
-from hylos_testing.runs import IN_PROCESS, run_summary
+from hylos_testing.runs import IN_PROCESS
 
 from hylos_bringup.config import config_path
 
@@ -45,13 +43,24 @@ def scenario_document(name: str) -> dict:
     return document
 
 
-def run(tmp: Path, name: str, mode: str, *options) -> dict:
-    document = scenario_document(name)
-    document['posture'] = {'mode': mode}
-    document['metrics'] = {**document.get('metrics', {}), 'settle_time': SETTLE}
-    path = tmp / f'{name}_{mode}.yaml'
-    path.write_text(yaml.safe_dump(document))
-    return run_summary(path, tmp / 'results', *IN_PROCESS, *options)
+@pytest.fixture(scope='module')
+def mode_run(run, tmp_path_factory):
+    """mode_run(name, mode, *options) -> summary of ``name`` in posture ``mode``, in
+    process; through test/conftest.py's ``run``, so each distinct run once per module."""
+    folder = tmp_path_factory.mktemp('scenarios')
+
+    def _mode_run(name: str, mode: str, *options) -> dict:
+        path = folder / f'{name}_{mode}.yaml'
+        if not path.exists():
+            document = scenario_document(name)
+            document['posture'] = {'mode': mode}
+            document['metrics'] = {**document.get('metrics', {}), 'settle_time': SETTLE}
+            path.write_text(yaml.safe_dump(document))
+        summary = run(str(path), *IN_PROCESS, *options)
+        assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
+        return summary
+
+    return _mode_run
 
 
 # Neither step scenario gets the wheels back 25 % sooner in stability than in nominal, in
@@ -78,8 +87,8 @@ STEP_DOWN_EDGE = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step
                                   pytest.param('step_up', marks=STEP_UP_OPEN),
                                   'rough', 'cross_slope_20'])
 def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_sooner(
-        tmp_path, name):
-    nominal, stability = run(tmp_path, name, 'nominal'), run(tmp_path, name, 'stability')
+        mode_run, name):
+    nominal, stability = mode_run(name, 'nominal'), mode_run(name, 'stability')
     for mode, s in (('nominal', nominal), ('stability', stability)):
         print(f"\n{name} {mode}: stance margin min {s['stance_margin_min_deg']:.2f} deg, "
               f"margin min {s['stability_margin_min_deg']:.2f} deg, unloaded longest "
@@ -107,11 +116,11 @@ def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_s
 # hardly depends on the attitude: with the attitude as cheap as the other coordinates
 # (model.stability_posture's COST) the platform drove pitched by 27.9 and 26.4 deg on the
 # seeds 895 and 364 (0.5 deg on the scenario's own seed, 7), for no margin (38.8 deg with
-# and without the pitch).
-@pytest.mark.parametrize('seed', [7, 364, 895])
-def test_stability_keeps_the_platform_near_level_on_rough_ground(tmp_path, seed):
-    summary = run(tmp_path, 'rough', 'stability', '--seed', seed)
-    print(f"\nrough stability, seed {seed}: motion |pitch| max "
+# and without the pitch). The scenario's own seed is the comparison's run above.
+@pytest.mark.parametrize('seed', [None, 364, 895], ids=['own_seed_7', '364', '895'])
+def test_stability_keeps_the_platform_near_level_on_rough_ground(mode_run, seed):
+    summary = mode_run('rough', 'stability', *(() if seed is None else ('--seed', seed)))
+    print(f"\nrough stability, seed {seed or 7}: motion |pitch| max "
           f"{summary['motion_pitch_error_max_deg']:.2f} deg, |roll| max "
           f"{summary['motion_roll_error_max_deg']:.2f} deg, stance margin min "
           f"{summary['stance_margin_min_deg']:.2f} deg")
