@@ -46,6 +46,22 @@ CORES = len(os.sched_getaffinity(0))
 # steps of stale cmd_vel), so half (docs/teleop.md).
 REALTIME_SHARE = 0.5
 CLOCK_TICK = os.sysconf('SC_CLK_TCK')
+# A process restarted after a SIGKILL gets a DDS participant ID that no process of the rig
+# had, counting down from the last one the others' localhost discovery reaches
+# (rmw_fastrtps: 32 per domain); first start-ups take the lowest free IDs. With the ID of
+# the killed process it would take over the name of its shared-memory port, which writers
+# may still hold open (docs/safety.md, "Dead and restarted processes").
+RESTART_PARTICIPANT_IDS = range(31, 15, -1)
+PARTICIPANT_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="restarted" is_default_profile="true">
+    <rtps><participantID>{participant_id}</participantID></rtps>
+  </participant>
+</profiles>
+"""
+# The topics whose publishers and subscribers a failed wait reports.
+GRAPH_TOPICS = ('/clock', '/joint_states', '/imu', '/posture', '/contact_plane',
+                '/posture_rate', '/odom', '/cmd_vel', '/joint_commands')
 
 
 def _seconds(stamp) -> float:
@@ -108,6 +124,7 @@ class PipelineRig:
         self._lease = None
         self.context = None
         self._path_sent = math.inf     # wall time of the last repeat of the path
+        self._restarts = 0
 
     def __enter__(self) -> 'PipelineRig':
         import rclpy
@@ -180,11 +197,11 @@ class PipelineRig:
 
     # -- processes -------------------------------------------------------------------
 
-    def start(self, name: str) -> None:
+    def start(self, name: str, env: dict[str, str] | None = None) -> None:
         args = ros_arguments(name, self.parameters[name], config_path('nodes.yaml'))
         count = sum(1 for p in self.log_dir.glob(f'{name}*.log'))
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.processes[name] = node_process(PACKAGES[name], name, self.env, args,
+        self.processes[name] = node_process(PACKAGES[name], name, env or self.env, args,
                                             self.log_dir / f'{name}{count}.log').start()
 
     def kill(self, name: str) -> float:
@@ -197,10 +214,15 @@ class PipelineRig:
         return self.sim if name == 'sim_bridge' else self.sim_at(wall)
 
     def restart(self, name: str) -> float:
-        """Start ``name`` again (same arguments); the sim time it happened at. A new
-        trajectory controller gets the path from the 1 Hz repeats (as from publish_path)."""
+        """Start ``name`` again (same arguments, a fresh participant ID of
+        RESTART_PARTICIPANT_IDS); the sim time it happened at. A new trajectory controller
+        gets the path from the 1 Hz repeats (as from publish_path)."""
         wall = time.time_ns()
-        self.start(name)
+        participant_id = RESTART_PARTICIPANT_IDS[self._restarts]
+        self._restarts += 1
+        profile = self.log_dir / f'participant_{participant_id}.xml'
+        profile.write_text(PARTICIPANT_PROFILE.format(participant_id=participant_id))
+        self.start(name, {**self.env, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)})
         return self.sim if name == 'sim_bridge' else self.sim_at(wall)
 
     def cpu_demand(self, start: float, end: float) -> float:
@@ -234,7 +256,33 @@ class PipelineRig:
         self._path_sent = time.monotonic()
 
     def log_tails(self) -> str:
-        return '\n'.join(f'--- {name}\n{p.log_tail()}' for name, p in self.processes.items())
+        """Each process's log tail, its newest diagnostics and the graph of the pipeline's
+        topics: what a failed wait reports (a silent node may be alive, publishing
+        diagnostics, and unmatched on one topic)."""
+        tails = '\n'.join(f'--- {name}\n{p.log_tail()}' for name, p in self.processes.items())
+        return f'{tails}\n--- rig at sim {self.sim:.2f} s\n{self.graph_text()}\n' + (
+            self.diagnostics_text())
+
+    def graph_text(self) -> str:
+        """Publishers and subscribers (node names) of each pipeline topic, as the rig's
+        node sees the graph."""
+        lines = []
+        for topic in GRAPH_TOPICS:
+            pubs = sorted(i.node_name for i in self.node.get_publishers_info_by_topic(topic))
+            subs = sorted(i.node_name for i in self.node.get_subscriptions_info_by_topic(topic))
+            lines.append(f'{topic}: published by {pubs}, subscribed by {subs}')
+        return '\n'.join(lines)
+
+    def diagnostics_text(self) -> str:
+        """Each node's newest diagnostics status: stamp, level, message and values."""
+        lines = []
+        for name, entries in sorted(self.diagnostics.items()):
+            stamp, status = entries[-1]
+            values = ', '.join(f'{kv.key}={kv.value}' for kv in status.values)
+            level = int.from_bytes(status.level, 'big')
+            lines.append(f'{name} at {stamp:.2f} s, level {level}: {status.message} '
+                         f'[{values}]')
+        return '\n'.join(lines)
 
     # -- observation -----------------------------------------------------------------
 
