@@ -1,5 +1,5 @@
 """What the four control nodes share beyond :mod:`hylos_common`: the contact-plane
-orientation, the bookkeeping of the contact-plane and contact-force inputs, and the
+orientation, the checks of the posture, contact-plane and contact-force inputs, and the
 window that keeps a future stamp from being adopted as the newest."""
 
 import math
@@ -83,3 +83,20 @@ def store_contact_force(buffer: StampedBuffer, leg: str, msg, diagnostics: Diagn
         diagnostics.reject('out_of_order', f'contact_forces/{leg} stamp')
         return False
     return True
+
+
+def read_posture(msg, index, bounds: InputBounds, diagnostics: Diagnostics, name: str,
+                 need_velocity: bool = False):
+    """(posture, rate) of a JointState over POSTURE_NAMES (``posture``, ``posture_rate``,
+    ``posture_setpoint``) read through ``index``, or None: rejected as ``bad_<name>`` when
+    unreadable, as ``implausible_<name>`` outside ``bounds`` (docs/safety.md, "Bad
+    input")."""
+    try:
+        posture, rate = index.read(msg, need_velocity=need_velocity)
+    except ValueError as error:
+        diagnostics.reject(f'bad_{name}', str(error))
+        return None
+    if (reason := bounds.posture(posture)) is not None:
+        diagnostics.reject(f'implausible_{name}', reason)
+        return None
+    return posture, rate

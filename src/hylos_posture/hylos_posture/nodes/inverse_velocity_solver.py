@@ -79,7 +79,12 @@ from hylos_posture.model.locomotion import (
 )
 from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.state_velocity import state_velocity
-from hylos_posture.nodes.common import StampWindow, store_contact_force, store_contact_plane
+from hylos_posture.nodes.common import (
+    StampWindow,
+    read_posture,
+    store_contact_force,
+    store_contact_plane,
+)
 
 NAN = float('nan')
 # rad (and unit-normal components): f_0 and the twist mode d change by well under 1 %
@@ -656,14 +661,10 @@ class InverseVelocitySolver(SuiteNode):
             self._process()
 
     def _on_posture(self, msg: JointState) -> None:
-        try:
-            posture, _ = self._posture_index.read(msg, need_velocity=False)
-        except ValueError as error:
-            self.diagnostics.reject('bad_posture', str(error))
+        read = read_posture(msg, self._posture_index, self._bounds, self.diagnostics, 'posture')
+        if read is None:
             return
-        if (reason := self._bounds.posture(posture)) is not None:
-            self.diagnostics.reject('implausible_posture', reason)
-            return
+        posture = read[0]
         stamp = stamp_ns(msg.header.stamp)
         if self._window.ahead(stamp, 'posture'):
             return
@@ -713,14 +714,11 @@ class InverseVelocitySolver(SuiteNode):
 
     def _on_posture_rate(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
-        try:
-            target, rate = self._rate_index.read(msg, need_velocity=True)
-        except ValueError as error:
-            self.diagnostics.reject('bad_posture_rate', str(error))
+        read = read_posture(msg, self._rate_index, self._bounds, self.diagnostics,
+                            'posture_rate', need_velocity=True)
+        if read is None:
             return
-        if (reason := self._bounds.posture(target)) is not None:
-            self.diagnostics.reject('implausible_posture_rate', reason)
-            return
+        target, rate = read
         if self._window.ahead(stamp, 'posture_rate'):
             return
         if not self._join.add(stamp, (msg.header.stamp, target, rate), self._republish):

@@ -38,7 +38,7 @@ from hylos_posture.model.posture import (
     slope_posture,
 )
 from hylos_posture.model.stability_posture import StabilityBounds, stability_posture
-from hylos_posture.nodes.common import StampWindow, store_contact_plane
+from hylos_posture.nodes.common import StampWindow, read_posture, store_contact_plane
 
 SPEC = load_spec('hylos_posture', 'posture_controller')
 # The leg workspace hardly changes for a ground tilt below this (rad, normal components).
@@ -226,15 +226,10 @@ class PostureController(SuiteNode):
         self._join.reset()
 
     def _on_setpoint(self, msg: JointState) -> None:
-        try:
-            setpoint, _ = self._setpoint_index.read(msg, need_velocity=False)
-        except ValueError as error:
-            self.diagnostics.reject('bad_setpoint', str(error))
-            return
-        if (reason := self._bounds.posture(setpoint)) is not None:
-            self.diagnostics.reject('implausible_setpoint', reason)
-            return
-        self._setpoint = setpoint
+        read = read_posture(msg, self._setpoint_index, self._bounds, self.diagnostics,
+                            'setpoint')
+        if read is not None:
+            self._setpoint = read[0]
 
     def _on_plane(self, msg: PoseStamped) -> None:
         if self._window.ahead(stamp_ns(msg.header.stamp), 'contact_plane'):
@@ -244,14 +239,10 @@ class PostureController(SuiteNode):
 
     def _on_posture(self, msg: JointState) -> None:
         stamp = stamp_ns(msg.header.stamp)
-        try:
-            posture, _ = self._posture_index.read(msg, need_velocity=False)
-        except ValueError as error:
-            self.diagnostics.reject('bad_posture', str(error))
+        read = read_posture(msg, self._posture_index, self._bounds, self.diagnostics, 'posture')
+        if read is None:
             return
-        if (reason := self._bounds.posture(posture)) is not None:
-            self.diagnostics.reject('implausible_posture', reason)
-            return
+        posture = read[0]
         if self._window.ahead(stamp, 'posture'):
             return
         if self._join.add(stamp, (msg.header.stamp, posture),
