@@ -3,6 +3,7 @@
 
 import math
 import time
+from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -33,7 +34,13 @@ class Diagnostics:
         self._conditions = {}
         self.events = {}            # key -> (count since start, count in this period, last)
         self.values = {}
+        self._checks = []
         self._timer = None if period is None else node.create_timer(period, self.publish)
+
+    def on_report(self, check: Callable[[], None]) -> None:
+        """Run ``check`` before each report: conditions that depend on time passing rather
+        than on a message (an input gone silent)."""
+        self._checks.append(check)
 
     def warn(self, kind: str, text: str) -> None:
         """A WARN log line, at most once per log period per ``kind``."""
@@ -95,6 +102,8 @@ class Diagnostics:
     def publish(self, stamp: int | None = None) -> None:
         """Report now, stamped ``stamp`` (ns) or the node clock's now; the period's
         rejection and event counts start again."""
+        for check in self._checks:
+            check()
         msg = DiagnosticArray()
         if stamp is None:
             msg.header.stamp = self._node.get_clock().now().to_msg()

@@ -8,10 +8,11 @@ import pytest
 import rclpy
 from hylos_common.diagnostics import WARN
 from hylos_common.messages import set_stamp, stamp_ns
-from hylos_description.geometry import JOINT_NAMES, load_default_geometry
+from hylos_description.geometry import JOINT_NAMES, LEGS, load_default_geometry
 from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.posture import direct_kinematics
 from hylos_posture.nodes.state_estimator import (
+    INPUT_TIMEOUT,
     STABILITY_NAMES,
     StateEstimator,
     StateEstimatorCore,
@@ -232,10 +233,8 @@ def test_node_rejects_absurd_values_and_future_stamps_without_touching_its_state
     assert node.diagnostics.status().level == WARN
 
 
-def test_node_starts_again_when_the_clock_jumps_back(rig):
-    """Issue 11 item 3: after a simulator restart every stamp was out of order until the
-    new time passed the old one. The jump back resets the joins and filters (the pose
-    stays) and the new stamps are answered at once."""
+def clock_publisher(rig):
+    """clock(ns): publish /clock at ``ns`` and wait until the node's clock reads it."""
     from rosgraph_msgs.msg import Clock
     node, probe, executor = rig
     clock_pub = probe.node.create_publisher(Clock, 'clock', 10)
@@ -247,6 +246,44 @@ def test_node_starts_again_when_the_clock_jumps_back(rig):
         clock_pub.publish(msg)
         assert spin_until(executor, lambda: node.get_clock().now().nanoseconds == ns, 5.0)
 
+    return clock
+
+
+def test_node_reports_a_sensor_topic_silent_while_its_clock_runs(rig):
+    """diagnostics ``inputs`` WARNs while a sensor topic has been silent for more than
+    INPUT_TIMEOUT of node clock, never heard since the first report or heard long ago, and
+    clears once every topic is heard again (a restarted estimator that the middleware
+    never fed stayed OK and silent for 90 s)."""
+    node, probe, executor = rig
+    clock = clock_publisher(rig)
+
+    def silent():
+        node.diagnostics.publish()      # a report: the checks run before it
+        return dict(node.diagnostics._conditions).get('inputs', (None, ''))
+
+    clock(5_000 * MS)
+    assert silent() == (None, '')
+    clock(5_000 * MS + INPUT_TIMEOUT + 10 * MS)
+    level, message = silent()
+    assert level == WARN and 'joint_states (never)' in message and 'imu (never)' in message
+    assert 'contact_forces/fl (never)' in message
+    assert spin_until(executor, lambda: all(
+        probe.node.count_subscribers(f'contact_forces/{leg}') > 0 for leg in LEGS), 5.0)
+    probe.sensors(5_510 * MS)
+    assert spin_until(executor, lambda: node._newest_joints == 5_510 * MS and all(
+        buffer.newest_stamp == 5_510 * MS for buffer in (node._imu, *node._forces)), 5.0)
+    assert silent() == (None, '')
+    clock(5_510 * MS + INPUT_TIMEOUT + 90 * MS)
+    level, message = silent()
+    assert level == WARN and 'joint_states (0.6 s)' in message
+
+
+def test_node_starts_again_when_the_clock_jumps_back(rig):
+    """Issue 11 item 3: after a simulator restart every stamp was out of order until the
+    new time passed the old one. The jump back resets the joins and filters (the pose
+    stays) and the new stamps are answered at once."""
+    node, probe, executor = rig
+    clock = clock_publisher(rig)
     odom = probe.history.setdefault('odom', {})
     clock(50_000 * MS)
     for k in range(3):
