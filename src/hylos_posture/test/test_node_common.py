@@ -7,11 +7,17 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from hylos_common.diagnostics import WARN
 from hylos_common.messages import QOS, JointIndex
 from hylos_common.node import SuiteExecutor, SuiteNode, hand_on
 from hylos_common.parameter_spec import ParameterField, ParameterSpec
 from hylos_common.parameters import ParameterTable
 from hylos_common.stamp_join import StampedBuffer
+from hylos_description.geometry import LEGS
+from hylos_posture.nodes.common import INPUT_TIMEOUT
+from hylos_posture.nodes.inverse_velocity_solver import InverseVelocitySolver
+from hylos_posture.nodes.posture_controller import PostureController
+from hylos_posture.nodes.trajectory_controller import TrajectoryController
 from hylos_testing.harness import spin_until
 from rclpy.context import Context
 from rclpy.parameter import Parameter
@@ -30,6 +36,31 @@ def test_stamped_buffer_finds_by_stamp_and_refuses_older():
     buffer.add(30, 'c')
     buffer.add(40, 'd')
     assert buffer.find(10) is None and len(buffer) == 3
+
+
+@pytest.mark.parametrize(('node_class', 'inputs'), [
+    (PostureController, ('posture', 'contact_plane')),
+    (TrajectoryController, ('odom',)),
+    (InverseVelocitySolver, ('joint_states', 'posture', 'contact_plane', 'posture_rate',
+                             *(f'contact_forces/{leg}' for leg in LEGS))),
+], ids=['posture_controller', 'trajectory_controller', 'inverse_velocity_solver'])
+def test_each_node_reports_its_inputs_silent_while_its_clock_runs(node_class, inputs):
+    """Each control node names the inputs it has not heard for INPUT_TIMEOUT of its clock
+    (here the system clock): what a user reads in diagnostics when a topic upstream stops
+    (the estimator's case, with stamps and their return: test_node_state_estimator.py)."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = node_class(context=ctx)
+        node.diagnostics.publish()          # the first report: "never" counts from here
+        assert 'inputs' not in node.diagnostics._conditions
+        time.sleep(INPUT_TIMEOUT * 1e-9 + 0.1)
+        node.diagnostics.publish()
+        assert node.diagnostics._conditions['inputs'] == (
+            WARN, 'silent: ' + ', '.join(f'{topic} (never)' for topic in inputs))
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
 
 
 def test_joint_index_reorders_and_rejects():

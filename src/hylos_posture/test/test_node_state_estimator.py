@@ -11,8 +11,8 @@ from hylos_common.messages import set_stamp, stamp_ns
 from hylos_description.geometry import JOINT_NAMES, LEGS, load_default_geometry
 from hylos_description.rotations import rotation_matrix
 from hylos_posture.model.posture import direct_kinematics
+from hylos_posture.nodes.common import INPUT_TIMEOUT
 from hylos_posture.nodes.state_estimator import (
-    INPUT_TIMEOUT,
     STABILITY_NAMES,
     StateEstimator,
     StateEstimatorCore,

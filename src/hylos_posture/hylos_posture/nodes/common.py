@@ -1,11 +1,13 @@
 """What the four control nodes share beyond :mod:`hylos_common`: the contact-plane
-orientation, the checks of the posture, contact-plane and contact-force inputs, and the
-window that keeps a future stamp from being adopted as the newest."""
+orientation, the checks of the posture, contact-plane and contact-force inputs, the
+window that keeps a future stamp from being adopted as the newest, and the report of
+inputs gone silent."""
 
 import math
+from collections.abc import Callable
 
 import numpy as np
-from hylos_common.diagnostics import Diagnostics
+from hylos_common.diagnostics import WARN, Diagnostics
 from hylos_common.messages import stamp_ns
 from hylos_common.stamp_join import StampedBuffer
 
@@ -31,6 +33,42 @@ class StampWindow:
         self._diagnostics.reject('future_stamp', f'{topic} stamped {stamp * 1e-9:.3f} s, '
                                  f'clock at {now * 1e-9:.3f} s')
         return True
+
+
+# ns of node clock: an input silent for longer is reported (diagnostics ``inputs``); 50
+# control steps, half the report period.
+INPUT_TIMEOUT = 500_000_000
+
+
+class SilentInputs:
+    """Diagnostics ``inputs``: WARN while an input topic has been silent for more than
+    INPUT_TIMEOUT of node clock, or never heard since the first report after start or a
+    clock reset (docs/safety.md, "Silent inputs"). ``newest()`` maps each watched topic to
+    the stamp (ns) of its newest message taken, or None. Checked before each report, so
+    it costs nothing per message; a lock-step clock stands still while the pipeline waits,
+    so only a running clock counts."""
+
+    def __init__(self, node, diagnostics: Diagnostics,
+                 newest: Callable[[], dict[str, int | None]]):
+        self._clock = node.get_clock()
+        self._diagnostics = diagnostics
+        self._newest = newest
+        self._since = None
+        diagnostics.on_report(self.check)
+
+    def restart(self) -> None:
+        """The clock went back: "never heard" counts from the next report."""
+        self._since = None
+
+    def check(self) -> None:
+        now = self._clock.now().nanoseconds
+        if self._since is None:
+            self._since = now
+        silent = [f'{topic} ({"never" if stamp is None else f"{(now - stamp) * 1e-9:.1f} s"})'
+                  for topic, stamp in self._newest().items()
+                  if now - (self._since if stamp is None else stamp) > INPUT_TIMEOUT]
+        self._diagnostics.condition('inputs', WARN if silent else None,
+                                    f'silent: {", ".join(silent)}')
 
 
 def plane_quaternion(normal: np.ndarray) -> np.ndarray:

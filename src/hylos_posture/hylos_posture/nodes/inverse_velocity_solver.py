@@ -80,6 +80,7 @@ from hylos_posture.model.locomotion import (
 from hylos_posture.model.plausibility import InputBounds
 from hylos_posture.model.state_velocity import state_velocity
 from hylos_posture.nodes.common import (
+    SilentInputs,
     StampWindow,
     read_posture,
     store_contact_force,
@@ -574,6 +575,7 @@ class InverseVelocitySolver(SuiteNode):
         self._measured_gamma = None
         self._held_gamma = None
         self._stopped_for = None
+        self._silent = SilentInputs(self, self.diagnostics, self._newest_inputs)
         self.on_clock_reset(self._restart_time)
 
         self._writer = JointStateWriter(JOINT_NAMES, 'base_link')
@@ -627,10 +629,23 @@ class InverseVelocitySolver(SuiteNode):
             buffer.clear()
         self._join.reset()
         self._last_rate_stamp = None
+        self._silent.restart()
         self.cmd_vel_sync.restart()
         self._cmd_vel_timer.cancel()
         self.core.reset_force_filter()
         self._stopped_for = None
+
+    def _newest_inputs(self) -> dict:
+        """Newest stamp of each input the solve joins (the silent-input report; cmd_vel
+        has its own time-out and teleop may send none)."""
+        newest = {'joint_states': self._joint_states.newest_stamp,
+                  'posture': self._postures.newest_stamp,
+                  'contact_plane': self._planes.newest_stamp,
+                  'posture_rate': self._last_rate_stamp}
+        if self.core.contact_force_gain > 0.0:
+            newest.update({f'contact_forces/{leg}': buffer.newest_stamp
+                           for leg, buffer in zip(LEGS, self._forces, strict=True)})
+        return newest
 
     # -- inputs --------------------------------------------------------------------------
 

@@ -38,7 +38,12 @@ from hylos_posture.model.posture import (
     slope_posture,
 )
 from hylos_posture.model.stability_posture import StabilityBounds, stability_posture
-from hylos_posture.nodes.common import StampWindow, read_posture, store_contact_plane
+from hylos_posture.nodes.common import (
+    SilentInputs,
+    StampWindow,
+    read_posture,
+    store_contact_plane,
+)
 
 SPEC = load_spec('hylos_posture', 'posture_controller')
 # The leg workspace hardly changes for a ground tilt below this (rad, normal components).
@@ -207,6 +212,9 @@ class PostureController(SuiteNode):
         self._window = StampWindow(self, self.diagnostics)
         self._planes = StampedBuffer()
         self._join = StampJoin('posture', self._planes.find, self.diagnostics.reject)
+        self._newest_posture = None    # stamp (ns) of the newest posture taken
+        self._silent = SilentInputs(self, self.diagnostics, lambda: {
+            'posture': self._newest_posture, 'contact_plane': self._planes.newest_stamp})
         self.on_clock_reset(self._restart_time)
         self._setpoint = None
         self._writer = JointStateWriter(POSTURE_NAMES, 'base_link')
@@ -224,6 +232,8 @@ class PostureController(SuiteNode):
         self.core.restart_time()
         self._planes.clear()
         self._join.reset()
+        self._newest_posture = None
+        self._silent.restart()
 
     def _on_setpoint(self, msg: JointState) -> None:
         read = read_posture(msg, self._setpoint_index, self._bounds, self.diagnostics,
@@ -245,6 +255,7 @@ class PostureController(SuiteNode):
         posture = read[0]
         if self._window.ahead(stamp, 'posture'):
             return
+        self._newest_posture = stamp
         if self._join.add(stamp, (msg.header.stamp, posture),
                           lambda: self.rate_pub.publish(self._writer.msg)):
             self._process()

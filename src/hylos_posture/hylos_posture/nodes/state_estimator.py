@@ -43,11 +43,13 @@ from hylos_posture.model.rotations import euler_rates
 from hylos_posture.model.stability import force_angle_margin
 from hylos_posture.model.statics import GRAVITY, centre_of_mass
 from hylos_posture.model.velocity import platform_velocity_from_joint_rates
-from hylos_posture.nodes.common import StampWindow, plane_quaternion, store_contact_force
+from hylos_posture.nodes.common import (
+    SilentInputs,
+    StampWindow,
+    plane_quaternion,
+    store_contact_force,
+)
 
-# ns of node clock: a sensor topic silent for longer is reported (diagnostics ``inputs``);
-# 50 control steps, half the report period.
-INPUT_TIMEOUT = 500_000_000
 # Named values of the ``stability_margin`` topic (sensor_msgs/JointState, position field).
 STABILITY_NAMES = (
     'force_angle_margin',                      # rad, min over the support edges; <= 0 tips
@@ -215,8 +217,7 @@ class StateEstimator(SuiteNode):
         self._forces = [StampedBuffer() for _ in LEGS]
         self._join = StampJoin('joint_states', self._sensors_of, self.diagnostics.reject)
         self._newest_joints = None     # stamp (ns) of the newest joint_states taken
-        self._watch_from = None        # node clock (ns) of the first report
-        self.diagnostics.on_report(self._check_inputs)
+        self._silent = SilentInputs(self, self.diagnostics, self._newest_inputs)
         self.on_clock_reset(self._restart_time)
 
         self._posture_writer = JointStateWriter(POSTURE_NAMES, 'base_link')
@@ -308,27 +309,17 @@ class StateEstimator(SuiteNode):
         self._imu.clear()
         for buffer in self._forces:
             buffer.clear()
-        self._newest_joints = self._watch_from = None
+        self._newest_joints = None
+        self._silent.restart()
         self.core.restart_time()
 
-    def _check_inputs(self) -> None:
-        """WARN ``inputs`` while a sensor topic has been silent for more than
-        INPUT_TIMEOUT of node clock (never heard: since the first report): a driver that
-        stopped, a name or QoS that does not match, a reader the middleware does not feed
-        (docs/safety.md, "Silent inputs"). A lock-step clock stands still while the
-        pipeline waits, so only a running clock counts."""
-        now = self.get_clock().now().nanoseconds
-        if self._watch_from is None:
-            self._watch_from = now
+    def _newest_inputs(self) -> dict:
+        """Newest stamp of each sensor topic (the silent-input report)."""
         newest = {'joint_states': self._newest_joints, 'imu': self._imu.newest_stamp}
         if self._use_forces:
             newest.update({f'contact_forces/{leg}': buffer.newest_stamp
                            for leg, buffer in zip(LEGS, self._forces, strict=True)})
-        silent = [f'{topic} ({"never" if stamp is None else f"{(now - stamp) * 1e-9:.1f} s"})'
-                  for topic, stamp in newest.items()
-                  if now - (self._watch_from if stamp is None else stamp) > INPUT_TIMEOUT]
-        self.diagnostics.condition('inputs', WARN if silent else None,
-                                   f'silent: {", ".join(silent)}')
+        return newest
 
     def _republish(self) -> None:
         self.run_deferred()

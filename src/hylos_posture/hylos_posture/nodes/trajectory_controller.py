@@ -39,7 +39,7 @@ from hylos_description.rotations import rpy_from_quaternion
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
 
-from hylos_posture.nodes.common import StampWindow
+from hylos_posture.nodes.common import SilentInputs, StampWindow
 
 # Named values of ``tracking_error`` (sensor_msgs/JointState, position field).
 ERROR_NAMES = ('along_track', 'cross_track', 'heading', 'distance', 'progress')
@@ -262,6 +262,7 @@ class TrajectoryController(SuiteNode):
         self._window = StampWindow(self, self.diagnostics)
         self._last_stamp = None
         self._last_pose = None
+        self._silent = SilentInputs(self, self.diagnostics, lambda: {'odom': self._last_stamp})
         self.on_clock_reset(self._restart_time)
         self._untimed = None
         self._cmd = TwistStamped()
@@ -289,6 +290,7 @@ class TrajectoryController(SuiteNode):
         pose for a jump (the estimator keeps its pose across the clock's jump)."""
         self._last_stamp = None
         self._last_pose = None
+        self._silent.restart()
         if self._untimed is not None:
             self.core.set_path(None)   # timed again from the next odom stamp
 
