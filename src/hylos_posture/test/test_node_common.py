@@ -1,5 +1,6 @@
-"""Shared node machinery: stamp buffers, joint look-up, parameter tables, and the
-SuiteExecutor (parameter services, timers, deferred work when idle, stop request)."""
+"""Shared node machinery: stamp buffers, joint look-up, the silent-input report, parameter
+tables, and the SuiteExecutor (parameter services, timers, deferred work when idle, stop
+request)."""
 
 import threading
 import time
