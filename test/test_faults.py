@@ -97,6 +97,20 @@ def _answered(rig, epoch: int) -> float:
     return len(stamps) / round(ANSWER_WINDOW / STEP)
 
 
+def _speed_text(name, stop, speeds, killed) -> str:
+    """A failed stop, told in a line: when the true speed first fell below STOPPED, and the
+    fastest it went after that (a stop that creeps on, or one that never came)."""
+    if not speeds:
+        return f'{name}: no ground truth heard after the kill'
+    below = next((t for t, v in speeds if v < STOPPED), None)
+    if below is None:
+        return f'{name}: never below {STOPPED} m/s in {speeds[-1][0] - killed:.2f} s'
+    after = [(v, t) for t, v in speeds if t >= below]
+    fastest, when = max(after)
+    return (f'{name}: below {STOPPED} m/s {below - killed:.2f} s after the kill, then up '
+            f'to {fastest:.3f} m/s at {when - killed:.2f} s, for good from {stop:.2f} s')
+
+
 def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
     """(stop time, recovery time) in sim seconds of one kill -9 and restart of ``name``."""
     killed = rig.kill(name)
@@ -105,7 +119,7 @@ def _kill_and_restart(rig, name, mode) -> tuple[float, float]:
         bound + DOWN)
     rig.run_to(killed + down, timeout=60.0)
     stop = rig.stop_time(killed, rig.sim, STOPPED)
-    assert stop <= bound, (name, stop, rig.speed_after(killed, rig.sim))
+    assert stop <= bound, _speed_text(name, stop, rig.speed_after(killed, rig.sim), killed)
     restarted = rig.restart(name)
     rig.spin_until(lambda: rig.moving_again(restarted, MOVING) < math.inf, 90.0,
                    f'moving after the restart of {name}')
