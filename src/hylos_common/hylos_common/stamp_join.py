@@ -90,6 +90,7 @@ class StampJoin:
         self.reject = reject
         self.size = size
         self.last_answered = None   # stamp (ns) of the last answer, set by the node
+        self.newest = None          # stamp (ns) of the newest trigger queued
         self._pending = {}
 
     def __bool__(self) -> bool:
@@ -101,6 +102,7 @@ class StampJoin:
         if answered_before(stamp, self.last_answered, republish, self.reject, self.topic):
             return False
         self._pending[stamp] = item
+        self.newest = stamp if self.newest is None else max(self.newest, stamp)
         if len(self._pending) > self.size:
             oldest = min(self._pending)
             del self._pending[oldest]
@@ -108,9 +110,10 @@ class StampJoin:
         return True
 
     def reset(self) -> None:
-        """Forget the pending triggers and the last answer (the clock went back)."""
+        """Forget the pending triggers, the newest and the last answer (the clock went
+        back)."""
         self._pending.clear()
-        self.last_answered = None
+        self.last_answered = self.newest = None
 
     def first_ready(self) -> tuple[int, Any, Any] | None:
         """(stamp, trigger item, inputs) of the oldest pending stamp whose inputs are in,

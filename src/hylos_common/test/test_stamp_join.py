@@ -43,6 +43,22 @@ def test_answered_stamps_are_repeated_or_refused():
     assert join.add(30, 'p30', republish=lambda: None)
 
 
+def test_newest_is_the_newest_trigger_queued_until_a_reset():
+    join, planes, rejected = make_join(size=2)
+    assert join.newest is None
+    for stamp in (10, 30, 20):
+        join.add(stamp, stamp, republish=lambda: None)
+    assert join.newest == 30
+    planes.add(30, 'n30')
+    assert join.pop_ready()[0] == 30
+    join.last_answered = 30
+    join.add(30, 'again', republish=lambda: None)     # a repeat, not queued
+    join.add(25, 'late', republish=lambda: None)      # out of order, not queued
+    assert join.newest == 30
+    join.reset()
+    assert join.newest is None
+
+
 def test_the_oldest_of_too_many_waiting_is_dropped_and_reported():
     join, planes, rejected = make_join(size=2)
     for stamp in (10, 20, 30):

@@ -259,7 +259,7 @@ def test_node_reports_a_sensor_topic_silent_while_its_clock_runs(rig):
 
     def silent():
         node.diagnostics.publish()      # a report: the checks run before it
-        return dict(node.diagnostics._conditions).get('inputs', (None, ''))
+        return node.diagnostics._conditions.get('inputs', (None, ''))
 
     clock(5_000 * MS)
     assert silent() == (None, '')
@@ -270,7 +270,7 @@ def test_node_reports_a_sensor_topic_silent_while_its_clock_runs(rig):
     assert spin_until(executor, lambda: all(
         probe.node.count_subscribers(f'contact_forces/{leg}') > 0 for leg in LEGS), 5.0)
     probe.sensors(5_510 * MS)
-    assert spin_until(executor, lambda: node._newest_joints == 5_510 * MS and all(
+    assert spin_until(executor, lambda: node._join.newest == 5_510 * MS and all(
         buffer.newest_stamp == 5_510 * MS for buffer in (node._imu, *node._forces)), 5.0)
     assert silent() == (None, '')
     clock(5_510 * MS + INPUT_TIMEOUT + 90 * MS)

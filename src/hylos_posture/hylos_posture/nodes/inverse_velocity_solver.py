@@ -571,7 +571,6 @@ class InverseVelocitySolver(SuiteNode):
         self._planes = StampedBuffer()
         self._forces = [StampedBuffer() for _ in LEGS]
         self._join = StampJoin('posture_rate', self._inputs_of, self.diagnostics.reject)
-        self._last_rate_stamp = None    # newest posture_rate stamp received
         self._measured_gamma = None
         self._held_gamma = None
         self._stopped_for = None
@@ -628,7 +627,6 @@ class InverseVelocitySolver(SuiteNode):
         for buffer in (self._joint_states, self._postures, self._planes, *self._forces):
             buffer.clear()
         self._join.reset()
-        self._last_rate_stamp = None
         self._silent.restart()
         self.cmd_vel_sync.restart()
         self._cmd_vel_timer.cancel()
@@ -641,7 +639,7 @@ class InverseVelocitySolver(SuiteNode):
         newest = {'joint_states': self._joint_states.newest_stamp,
                   'posture': self._postures.newest_stamp,
                   'contact_plane': self._planes.newest_stamp,
-                  'posture_rate': self._last_rate_stamp}
+                  'posture_rate': self._join.newest}
         if self.core.contact_force_gain > 0.0:
             newest.update({f'contact_forces/{leg}': buffer.newest_stamp
                            for leg, buffer in zip(LEGS, self._forces, strict=True)})
@@ -667,7 +665,7 @@ class InverseVelocitySolver(SuiteNode):
         self._measured_gamma = position[2::4].copy()
         self.cmd_vel_sync.sensor(stamp)
         # posture_rate stale behind the sensors: the pipeline upstream is broken.
-        reference = self._last_rate_stamp if self._last_rate_stamp is not None else (
+        reference = self._join.newest if self._join.newest is not None else (
             self.cmd_vel_sync.first_sensor)
         if stamp - reference > self._rate_timeout:
             self._stop('posture_rate stale', msg.header.stamp)
@@ -738,7 +736,6 @@ class InverseVelocitySolver(SuiteNode):
             return
         if not self._join.add(stamp, (msg.header.stamp, target, rate), self._republish):
             return
-        self._last_rate_stamp = max(stamp, self._last_rate_stamp or stamp)
         self._process()
 
     # -- solve ---------------------------------------------------------------------------

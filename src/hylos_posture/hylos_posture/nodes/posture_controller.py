@@ -212,9 +212,8 @@ class PostureController(SuiteNode):
         self._window = StampWindow(self, self.diagnostics)
         self._planes = StampedBuffer()
         self._join = StampJoin('posture', self._planes.find, self.diagnostics.reject)
-        self._newest_posture = None    # stamp (ns) of the newest posture taken
         self._silent = SilentInputs(self, self.diagnostics, lambda: {
-            'posture': self._newest_posture, 'contact_plane': self._planes.newest_stamp})
+            'posture': self._join.newest, 'contact_plane': self._planes.newest_stamp})
         self.on_clock_reset(self._restart_time)
         self._setpoint = None
         self._writer = JointStateWriter(POSTURE_NAMES, 'base_link')
@@ -232,7 +231,6 @@ class PostureController(SuiteNode):
         self.core.restart_time()
         self._planes.clear()
         self._join.reset()
-        self._newest_posture = None
         self._silent.restart()
 
     def _on_setpoint(self, msg: JointState) -> None:
@@ -255,7 +253,6 @@ class PostureController(SuiteNode):
         posture = read[0]
         if self._window.ahead(stamp, 'posture'):
             return
-        self._newest_posture = stamp
         if self._join.add(stamp, (msg.header.stamp, posture),
                           lambda: self.rate_pub.publish(self._writer.msg)):
             self._process()

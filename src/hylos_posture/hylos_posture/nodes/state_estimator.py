@@ -216,7 +216,6 @@ class StateEstimator(SuiteNode):
         self._imu = StampedBuffer()
         self._forces = [StampedBuffer() for _ in LEGS]
         self._join = StampJoin('joint_states', self._sensors_of, self.diagnostics.reject)
-        self._newest_joints = None     # stamp (ns) of the newest joint_states taken
         self._silent = SilentInputs(self, self.diagnostics, self._newest_inputs)
         self.on_clock_reset(self._restart_time)
 
@@ -268,7 +267,6 @@ class StateEstimator(SuiteNode):
             return
         if self._window.ahead(stamp, 'joint_states'):
             return
-        self._newest_joints = stamp
         if self._join.add(stamp, (msg.header.stamp, position, velocity), self._republish):
             self._process()
 
@@ -309,13 +307,12 @@ class StateEstimator(SuiteNode):
         self._imu.clear()
         for buffer in self._forces:
             buffer.clear()
-        self._newest_joints = None
         self._silent.restart()
         self.core.restart_time()
 
     def _newest_inputs(self) -> dict:
         """Newest stamp of each sensor topic (the silent-input report)."""
-        newest = {'joint_states': self._newest_joints, 'imu': self._imu.newest_stamp}
+        newest = {'joint_states': self._join.newest, 'imu': self._imu.newest_stamp}
         if self._use_forces:
             newest.update({f'contact_forces/{leg}': buffer.newest_stamp
                            for leg, buffer in zip(LEGS, self._forces, strict=True)})
