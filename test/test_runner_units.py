@@ -118,6 +118,27 @@ def test_margin_recovery_counts_from_the_return_of_the_whole_stance():
         'margin_recovery_max_s': 0.0, 'contact_returns': 0}
 
 
+def test_a_held_margin_never_crosses_a_change_of_stance():
+    """The margins are evaluated on a stride (here every third step) and held between:
+    the rear-right wheel in the air on a strided step and back on the next must not lend
+    its three-wheel margin to the four-wheel steps after it, nor the four-wheel margin to
+    a three-wheel step off the stride."""
+    from hylos_description.geometry import load_default_geometry
+    geometry = load_default_geometry()
+    n = 300
+    columns = {'t': np.arange(n) * 0.01, 'gt_roll': np.zeros(n), 'gt_pitch': np.zeros(n)}
+    for i, leg in enumerate(LEGS):
+        columns[f'alpha_{leg}'] = np.full(n, geometry.alpha_nominal[i])
+        columns[f'beta_{leg}'] = np.full(n, geometry.beta_nominal[i])
+        columns[f'steer_{leg}'] = np.zeros(n)
+    contact = np.ones((n, 4), dtype=bool)
+    contact[99, 3] = contact[151, 3] = False    # 99 on the stride of 3, 151 off it
+    margins = np.degrees(analysis.stability_margins(columns, contact, max_evaluations=100))
+    four = np.delete(margins, [99, 151])
+    assert np.allclose(four, four[0]) and four[0] > 30.0
+    assert abs(margins[99]) < 1.0 and margins[151] == pytest.approx(margins[99])
+
+
 def test_odometry_drift_aligns_the_start_pose():
     s = np.linspace(0.0, 1.0, 11)
     gt = np.column_stack((2.0 + s * 0.0, 1.0 + s))          # heading +y from (2, 1)

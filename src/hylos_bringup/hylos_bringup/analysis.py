@@ -385,8 +385,11 @@ def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int =
     true roll and pitch and the measured joints: contact points of the direct kinematic
     model, whole-robot centre of mass, gravity as the net force; the support polygon holds
     the wheels in contact only (fewer than three: margin 0). Evaluated on at most
-    ``max_evaluations`` evenly spread steps and held in between. The steps on four wheels
-    whose quadrilateral is its own hull (nearly all) are evaluated in one numpy pass
+    ``max_evaluations`` evenly spread steps and on every step where the wheels in contact
+    change, and held in between, so that a held value is always one of the same stance
+    (held across a change, a margin of three wheels was counted in the four-wheel
+    figures: -0.4 deg for 33.3). The steps on four wheels whose quadrilateral is its own
+    hull (nearly all) are evaluated in one numpy pass
     (model.stability_posture.force_angle_margins), the others one by one."""
     from hylos_description.geometry import load_default_geometry
     from hylos_description.rotations import rotation_matrix
@@ -408,8 +411,9 @@ def stability_margins(columns: dict, contact: np.ndarray, max_evaluations: int =
               for kind in ('alpha', 'beta', 'steer')}
     roll, pitch = np.asarray(columns['gt_roll']), np.asarray(columns['gt_pitch'])
     weight = np.array([0.0, 0.0, -geometry.total_mass * GRAVITY])
+    changes = np.flatnonzero(np.any(contact[1:] != contact[:-1], axis=1)) + 1
     four, points = [], []
-    for k in range(0, n, stride):
+    for k in np.union1d(np.arange(0, n, stride), changes).tolist():
         alpha, beta, gamma = joints['alpha'][k], joints['beta'][k], joints['steer'][k]
         if not np.all(np.isfinite([roll[k], pitch[k], *alpha, *beta, *gamma])):
             continue
