@@ -174,8 +174,9 @@ inverse_velocity_solver:
     type: double
     default_value: 0.12
     description: >-
-      height (m) above the grounded wheels' contact points below which the platform never
-      comes down for a lifted wheel (the 0.06 m platform keeps 0.09 m below it)
+      height (m) above the plane of the grounded wheels' contact points below which the
+      platform never comes down for a lifted wheel (the 0.06 m platform keeps 0.09 m
+      below it)
     validation:
       bounds<>: [0.05, 1.0]
   steer_before_drive:

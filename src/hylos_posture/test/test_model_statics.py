@@ -261,9 +261,15 @@ def test_wheel_heights_are_the_contact_points_along_the_vertical():
 
 def test_the_platform_comes_down_for_a_lifted_wheel_and_stops_at_its_floor():
     lifted = [True, False, False, False]
-    # The clearance over the grounded wheels alone: the lifted one's height does not count.
-    assert grounded_clearance([-0.5, -0.26, -0.25, -0.27], lifted) == pytest.approx(0.26)
-    assert np.isnan(grounded_clearance([-0.26] * 4, [True] * 4))
+    level = Configuration.nominal(GEOMETRY)
+    points = leg_kinematics(GEOMETRY, level).contact_points.copy()
+    points[0, 2] -= 0.24                   # the lifted leg extended towards a drop
+    vertical = level.rotation[2]
+    # The clearance over the grounded wheels alone: the lifted one's point does not count.
+    assert grounded_clearance(points, vertical, lifted) == pytest.approx(0.26, abs=1e-9)
+    assert grounded_clearance(points, vertical, [True, True, False, False]) == \
+        pytest.approx(0.26, abs=1e-9)
+    assert np.isnan(grounded_clearance(points, vertical, [True] * 4))
     assert lift_descent_speed(0.26, 0.3, 0.2, 2.0) == pytest.approx(0.3)
     # Braking at the ramp's 2 m/s^2: 1 cm above the floor it comes down at sqrt(0.04).
     assert lift_descent_speed(0.21, 0.3, 0.2, 2.0) == pytest.approx(0.2)
@@ -271,5 +277,21 @@ def test_the_platform_comes_down_for_a_lifted_wheel_and_stops_at_its_floor():
     assert lift_descent_speed(0.19, 0.3, 0.2, 2.0) == 0.0
     assert lift_descent_speed(0.26, 0.0, 0.2, 2.0) == 0.0
     assert lift_descent_speed(float('nan'), 0.3, 0.2, 2.0) == 0.0
+    points[1, 0] = np.nan
     with pytest.raises(ValueError):
-        grounded_clearance([np.nan, -0.26, -0.26, -0.26], lifted)
+        grounded_clearance(points, vertical, lifted)
+
+
+def test_the_clearance_over_three_wheels_is_to_their_plane_whichever_is_lifted():
+    """On a slope the three grounded corners' mean height along the vertical depends on
+    which corner is lifted (the platform came down for one corner and not for the next);
+    the distance to their plane does not."""
+    tilted = Configuration.nominal(GEOMETRY, roll=0.35, pitch=0.35)
+    points = leg_kinematics(GEOMETRY, tilted).contact_points
+    vertical = tilted.rotation[2]
+    corners = np.eye(4, dtype=bool)
+    clearances = [grounded_clearance(points, vertical, up) for up in corners]
+    np.testing.assert_allclose(clearances, clearances[0], atol=1e-12)
+    assert clearances[0] == pytest.approx(0.26, abs=0.005)    # rims tilted on the plane
+    means = [-np.mean(points[~up] @ vertical) for up in corners]
+    assert max(means) - min(means) > 0.05

@@ -16,7 +16,7 @@ from hylos_description.geometry import (
     POSTURE_NAMES,
     load_default_geometry,
 )
-from hylos_posture.model.control import grounded_clearance, wheel_heights
+from hylos_posture.model.control import grounded_clearance
 from hylos_posture.model.inverse_velocity import joint_rates_from_u
 from hylos_posture.model.kinematics import Configuration, leg_kinematics
 from hylos_posture.model.posture import direct_kinematics
@@ -393,8 +393,8 @@ def test_the_platform_comes_down_on_the_grounded_legs_while_a_wheel_is_lifted():
     retract = np.array([0.0, 0.35, -0.35, -0.35])
     low = Configuration.make(0.0, 0.0, GEOMETRY.alpha_nominal + retract,
                              GEOMETRY.beta_nominal - retract, None, NORMAL)
-    clearance = grounded_clearance(wheel_heights(low, leg_kinematics(GEOMETRY, low)),
-                                   [True, False, False, False])
+    clearance = grounded_clearance(leg_kinematics(GEOMETRY, low).contact_points,
+                                   low.rotation[2], [True, False, False, False])
     assert clearance == pytest.approx(0.26 - 0.2 * math.sin(0.35), abs=1e-6)
     slip = normal_slip(90 * MS, 0.0, low)
     assert slip[0] == pytest.approx(-0.25, abs=1e-9)    # the leg alone

@@ -246,14 +246,32 @@ def lifted_wheel_correction(lifted, speed: float) -> np.ndarray:
     return np.where(lifted, -float(speed), 0.0)
 
 
-def grounded_clearance(heights, lifted) -> float:
-    """m: the platform's height above the contact points of the wheels not ``lifted``,
-    -mean(heights) over them (``heights`` of model.control.wheel_heights); NaN when every
-    wheel is lifted."""
-    heights = _values(heights, 4, 'heights')
-    grounded = [h for h, up in zip(heights, np.asarray(lifted, dtype=bool).tolist(),
-                                   strict=True) if not up]
-    return -sum(grounded) / len(grounded) if grounded else math.nan
+def grounded_clearance(contact_points, vertical, lifted) -> float:
+    """m: the platform's height above the ground of the wheels not ``lifted``: on three,
+    the distance from the base to the plane through their contact points
+    (``contact_points`` (4, 3) in base_link, model.kinematics); on one or two, -mean of
+    their heights along ``vertical`` (the unit vertical in base_link, R's third row:
+    model.control.wheel_heights); NaN when every wheel is lifted.
+
+    Along the vertical, three corners of a stance on a slope average to a height that
+    depends on which one is left out (on the 30 deg of slope_45 the four span 0.33 m:
+    0.29 m over fr, rl, rr, 0.21 m over fl, fr, rr), so the platform came down for one
+    lifted corner and not for the next, and a stance that had just landed rocked between
+    two corners for 4.7 s; on level ground both measures agree.
+    """
+    points = np.asarray(contact_points, dtype=float)
+    up = np.asarray(lifted, dtype=bool)
+    if points.shape != (4, 3) or not np.all(np.isfinite(points)):
+        raise ValueError(f'contact_points must be finite with shape (4, 3), got {points!r}')
+    if up.shape != (4,):
+        raise ValueError(f'lifted must have shape (4,), got {up.shape}')
+    grounded = points[~up]
+    if len(grounded) == 3:
+        normal = np.cross(grounded[1] - grounded[0], grounded[2] - grounded[0])
+        return abs(float(normal @ grounded[0])) / float(np.linalg.norm(normal))
+    if len(grounded) == 0:
+        return math.nan
+    return -float(np.mean(grounded @ _vector(vertical, 3, 'vertical')))
 
 
 def lift_descent_speed(clearance: float, speed: float, floor: float,

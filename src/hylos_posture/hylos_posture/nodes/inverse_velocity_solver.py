@@ -303,8 +303,8 @@ class InverseVelocitySolverCore:
                 -self.max_normal_speed, self.max_normal_speed)
             if self.lift_load_fraction > 0.0 and \
                     (f_n < self.lift_load_fraction * f_0).any():
-                heights = wheel_heights(configuration, leg_kinematics(self.geometry,
-                                                                      configuration))
+                kinematics = leg_kinematics(self.geometry, configuration)
+                heights = wheel_heights(configuration, kinematics)
                 lifted, airborne = self.confirmed_lifts(stamp, lifted_wheels(
                     f_n, f_0, self.lift_load_fraction, previous=self._lifted_since >= 0,
                     heights=heights))
@@ -313,7 +313,8 @@ class InverseVelocitySolverCore:
                     # error is the missing wheel itself, and the twist form would push its
                     # unloaded diagonal partner down, tipping the platform onto it.
                     ramp = self.lift_acceleration * airborne
-                    clearance = grounded_clearance(heights, lifted)
+                    clearance = grounded_clearance(kinematics.contact_points,
+                                                   configuration.rotation[2], lifted)
                     if self._descent_from is None:
                         self._descent_from = clearance
                     descent = lift_descent_speed(
