@@ -13,7 +13,7 @@ other three in either mode, so the margin of those moments is reported, not comp
 
 import pytest
 import yaml
-from hylos_testing.runs import IN_PROCESS
+from hylos_testing.runs import IN_PROCESS, NOISE_SEEDS, noise_seed_ids, seeded
 
 from hylos_bringup.config import config_path
 
@@ -45,18 +45,19 @@ def scenario_document(name: str) -> dict:
 
 @pytest.fixture(scope='module')
 def mode_run(run, tmp_path_factory):
-    """mode_run(name, mode, *options) -> summary of ``name`` in posture ``mode``, in
-    process; through test/conftest.py's ``run``, so each distinct run once per module."""
+    """mode_run(name, mode, *options, noise_seed=None) -> summary of ``name`` in posture
+    ``mode``, in process, with one of NOISE_SEEDS; through test/conftest.py's ``run``, so
+    each distinct run once per module."""
     folder = tmp_path_factory.mktemp('scenarios')
 
-    def _mode_run(name: str, mode: str, *options) -> dict:
+    def _mode_run(name: str, mode: str, *options, noise_seed=None) -> dict:
         path = folder / f'{name}_{mode}.yaml'
         if not path.exists():
             document = scenario_document(name)
             document['posture'] = {'mode': mode}
             document['metrics'] = {**document.get('metrics', {}), 'settle_time': SETTLE}
             path.write_text(yaml.safe_dump(document))
-        summary = run(str(path), *IN_PROCESS, *options)
+        summary = run(str(path), *seeded(noise_seed, *IN_PROCESS), *options)
         assert summary['non_finite_messages'] == 0, summary['non_finite_topics']
         return summary
 
@@ -83,15 +84,23 @@ STEP_DOWN_EDGE = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step
                                    'the three quarters')
 
 
-@pytest.mark.parametrize('name', [pytest.param('step_down', marks=STEP_DOWN_EDGE),
-                                  pytest.param('step_up', marks=STEP_UP_OPEN),
-                                  'rough', 'cross_slope_20'])
+# The open step cases run on the scenario's own noise alone; the claims that hold, on each
+# of the three noise seeds (issue 8 item 5).
+CASES = [pytest.param('step_down', None, marks=STEP_DOWN_EDGE, id='step_down-own_noise'),
+         pytest.param('step_up', None, marks=STEP_UP_OPEN, id='step_up-own_noise'),
+         *(pytest.param(name, seed, id=f'{name}-{noise_seed_ids(seed)}')
+           for name in ('rough', 'cross_slope_20') for seed in NOISE_SEEDS)]
+
+
+@pytest.mark.parametrize(('name', 'noise_seed'), CASES)
 def test_stability_keeps_a_larger_margin_than_nominal_and_gets_the_wheels_back_sooner(
-        mode_run, name):
-    nominal, stability = mode_run(name, 'nominal'), mode_run(name, 'stability')
+        mode_run, name, noise_seed):
+    nominal = mode_run(name, 'nominal', noise_seed=noise_seed)
+    stability = mode_run(name, 'stability', noise_seed=noise_seed)
     for mode, s in (('nominal', nominal), ('stability', stability)):
-        print(f"\n{name} {mode}: stance margin min {s['stance_margin_min_deg']:.2f} deg, "
-              f"margin min {s['stability_margin_min_deg']:.2f} deg, unloaded longest "
+        print(f"\n{name} {mode}, {noise_seed_ids(noise_seed)}: stance margin min "
+              f"{s['stance_margin_min_deg']:.2f} deg, margin min "
+              f"{s['stability_margin_min_deg']:.2f} deg, unloaded longest "
               f"{s['lift_off_max_s']:.2f} s, total {s['lift_off_total_s']:.2f} s, |roll| "
               f"{s['roll_abs_max_deg']:.2f} deg, |pitch| {s['pitch_abs_max_deg']:.2f} deg, "
               f"tipped {s['tipped_over']}")
