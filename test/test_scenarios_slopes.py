@@ -9,7 +9,6 @@ the same run).
 """
 
 import pytest
-import yaml
 from hylos_testing.runs import (
     BY_NOISE_SEED,
     IN_PROCESS,
@@ -17,8 +16,6 @@ from hylos_testing.runs import (
     noise_seed_ids,
     seeded,
 )
-
-from hylos_bringup.config import config_path
 
 pytestmark = pytest.mark.closed_loop
 
@@ -83,7 +80,10 @@ def test_slope_posture_holds_in_motion(run, theta, speed, noise_seed):
     the run of the load test; at 0.06 m/s in process (``IN_PROCESS``), cut 0.5 s after the
     shorter motion ends. slope_45 is the slope whose pi_s sits at the legs' limits: the
     inclinometer's noise alone once took pi_d from pi_s to the unreachable level platform
-    there (model.posture reachable_posture), 4 deg of pitch in motion."""
+    there (model.posture reachable_posture), 4 deg of pitch in motion. It is also where
+    the lifted-wheel response (on by default) once kept a freshly spawned stance rocking
+    between two corners until 4.7 s, into the motion: least load -0.08 of the mean, roll
+    error 3.7 deg on the scenario's own noise (docs/nodes.md, "Lifted wheels")."""
     if speed == 0.03:
         s = slope_run(run, theta, noise_seed)
     else:
@@ -91,36 +91,3 @@ def test_slope_posture_holds_in_motion(run, theta, speed, noise_seed):
                                           *IN_PROCESS))
     _holds_in_motion(s, f'slope_{theta} at {speed} m/s, {noise_seed_ids(noise_seed)}')
 
-
-@pytest.fixture(scope='module')
-def lifted_wheel_slope(tmp_path_factory):
-    """slope_45 with the solver's lifted-wheel response on, as the step scenarios set it,
-    its contact figures taken from 2 s."""
-    document = yaml.safe_load(config_path('scenarios', 'slope_45.yaml').read_text())
-    document.setdefault('parameters', {}).setdefault('inverse_velocity_solver', {})[
-        'lift_load_fraction'] = 0.25
-    document['metrics'] = {**document.get('metrics', {}), 'settle_time': 2.0}
-    path = tmp_path_factory.mktemp('lifted') / 'slope_45_lifted.yaml'
-    path.write_text(yaml.safe_dump(document))
-    return str(path)
-
-
-@BY_NOISE_SEED
-def test_the_lifted_wheel_response_lets_a_stance_on_a_slope_settle(
-        run, lifted_wheel_slope, noise_seed):
-    """The lifted-wheel response (docs/nodes.md) on 30 deg: the rover is spawned parallel
-    to the slope and a corner lands unloaded; pushed down, it must not keep the stance
-    rocking. With the platform's clearance the mean height of the three grounded corners
-    along the vertical (model.control.grounded_clearance), the platform came down for one
-    corner and not for the next, and two corners took turns at 0 N until 4.7 s, into the
-    motion (least load -0.08 of the mean on the scenario's own noise). Now the last
-    unloaded step is at 1.2 s (0.2 s without the response), and every wheel keeps its
-    load from 2 s on."""
-    s = run(lifted_wheel_slope, *seeded(noise_seed, *IN_PROCESS))
-    print(f"\nslope_45 with the lifted-wheel response, {noise_seed_ids(noise_seed)}: "
-          f"unloaded from 2 s {s['lift_off_total_s']:.2f} s, least load in motion "
-          f"{s['motion_load_ratio_min']:.3f} of the mean, roll error in motion "
-          f"{s['motion_roll_error_max_deg']:.2f} deg")
-    assert s['lift_off_total_s'] == 0.0
-    assert s['motion_load_ratio_min'] >= 0.4, s['motion_load_ratio_min_per_wheel']
-    assert not s['tipped_over']

@@ -73,7 +73,7 @@ inverse_velocity_solver:
     # 1.5 rad/s leg rate limit, the fastest a nominal leg extends, while the platform
     # comes down on the other legs at lift_descent (model.control.lift_descent_speed) by
     # lift_descent_depth at most: the wheel meets the ground at 0.6 m/s.
-    lift_load_fraction: 0.0           # off; step_down and step_up set 0.25
+    lift_load_fraction: 0.25          # 0: off
     lift_speed: 0.3                   # m/s
     lift_delay: 0.02                  # s below the share before a wheel counts as lifted
     lift_acceleration: 2.0            # m/s^2, ramp of the lifted wheel's speed

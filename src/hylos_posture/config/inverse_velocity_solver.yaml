@@ -123,11 +123,11 @@ inverse_velocity_solver:
       bounds<>: [0.0, 0.2]
   lift_load_fraction:
     type: double
-    default_value: 0.0
+    default_value: 0.25
     description: >-
       share of its static load f_0 below which a wheel counts as lifted and its leg drives
-      it into the ground (model.control.lifted_wheels); 0: off (the default until it is
-      proven on every scenario; step_down and step_up set 0.25)
+      it into the ground (model.control.lifted_wheels); 0: off (the twist form of eq. 37
+      alone: a 0.12 m drop takes 6 s)
     validation:
       bounds<>: [0.0, 0.9]
   lift_speed:
@@ -149,7 +149,10 @@ inverse_velocity_solver:
   lift_acceleration:
     type: double
     default_value: 2.0
-    description: ramp (m/s^2) of a lifted wheel's speed towards the ground up to lift_speed
+    description: >-
+      ramp (m/s^2) of a lifted wheel's speed towards the ground up to lift_speed, from its
+      first unloaded step; for a corner of a twisted stance (its diagonal partner keeps
+      its share) from the lift's confirmation
     validation:
       bounds<>: [0.0, 100.0]
       gt<>: [0.0]

@@ -360,6 +360,35 @@ def test_a_lifted_wheel_is_pushed_to_the_ground_once_confirmed():
     assert abs(normal_slip(90 * MS, forces)[0]) < 0.05
 
 
+def test_a_twisted_corner_is_pushed_from_rest_a_missing_wheel_at_once():
+    """A lifted wheel whose diagonal partner keeps its share is a corner of a twisted
+    stance, millimetres off its ground: its leg starts from rest at the lift's
+    confirmation. One whose partner is unloaded too (the centre of mass on the diagonal
+    of the other three: the wheel is missing) ramps from its first unloaded step, as the
+    test above. Both ramped at once, a slope_45 stance spawned with the response on
+    rocked between two such corners until 1.2 s (0.2 s without the response)."""
+    core = InverseVelocitySolverCore(GEOMETRY)
+    core.contact_force_gain = 1e-3
+    core.lift_load_fraction = 0.25
+    core.lift_speed, core.lift_delay, core.lift_acceleration = 0.25, 0.02, 5.0
+    core.lift_descent = 0.0
+    f_0, _ = core.reference_forces(nominal())
+    corner = np.array([0.0, 1.5 * f_0[1], 1.5 * f_0[2], 0.9 * f_0[3]])   # rr keeps its share
+
+    def leg_slip(stamp, loads):
+        command = core.solve(nominal(), NORMAL, np.zeros(3), np.zeros(7), loads, stamp)
+        return slip_velocity(GEOMETRY, nominal(), np.zeros(6),
+                             joint_rates_from_u(command.u))[:, 2]
+
+    leg_slip(10 * MS, corner)
+    leg_slip(20 * MS, corner)
+    assert leg_slip(30 * MS, corner)[0] == pytest.approx(0.0, abs=1e-9)   # confirmed: rest
+    assert leg_slip(40 * MS, corner)[0] == pytest.approx(-5.0 * 0.01, abs=1e-9)
+    missing = corner.copy()
+    missing[3] = 0.1 * f_0[3]                  # now rr is unloaded too: fl is missing
+    assert leg_slip(50 * MS, missing)[0] == pytest.approx(-5.0 * 0.04, abs=1e-9)
+
+
 def test_the_platform_comes_down_on_the_grounded_legs_while_a_wheel_is_lifted():
     """With lift_descent the platform comes down along the plane normal at the lifted
     wheel's ramp while the three grounded wheels stay on the ground (no normal slip

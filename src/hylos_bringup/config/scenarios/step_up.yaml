@@ -23,4 +23,4 @@ posture:
   mode: nominal
 parameters:
   inverse_velocity_solver:
-    lift_load_fraction: 0.25    # the lifted-wheel response (off by default)
+    lift_load_fraction: 0.25    # the lifted-wheel response (the default), which the claim needs

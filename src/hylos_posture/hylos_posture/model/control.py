@@ -12,6 +12,8 @@ from .statics import contact_forces, gravity_wrench, minimum_norm_forces
 RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
 # The stance's diagonals, legs fl, fr, rl, rr.
 DIAGONALS = ((0, 3), (1, 2))
+# Each wheel's partner across the stance, fl, fr, rl, rr: rr, rl, fr, fl.
+PARTNERS = np.array([3, 2, 1, 0])
 
 
 def _values(value, size: int, name: str) -> list[float]:

@@ -55,6 +55,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from hylos_posture.model.control import (
+    PARTNERS,
     contact_force_correction,
     grounded_clearance,
     lift_descent_speed,
@@ -312,7 +313,13 @@ class InverseVelocitySolverCore:
                     # On three wheels the loads are statically determinate: the twist
                     # error is the missing wheel itself, and the twist form would push its
                     # unloaded diagonal partner down, tipping the platform onto it.
-                    ramp = self.lift_acceleration * airborne
+                    # A lifted wheel whose diagonal partner keeps its share is a corner
+                    # of a twisted stance, millimetres off its ground, not a wheel past
+                    # the diagonal of the other three: its leg starts from rest when the
+                    # lift is confirmed (docs/nodes.md, "Lifted wheels").
+                    corners = lifted & (f_n >= self.lift_load_fraction * f_0)[PARTNERS]
+                    start = self.lift_delay if np.all(corners[lifted]) else 0.0
+                    ramp = self.lift_acceleration * max(0.0, airborne - start)
                     clearance = grounded_clearance(kinematics.contact_points,
                                                    configuration.rotation[2], lifted)
                     if self._descent_from is None:
