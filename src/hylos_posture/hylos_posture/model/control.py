@@ -258,8 +258,9 @@ def grounded_clearance(contact_points, vertical, lifted) -> float:
     Along the vertical, three corners of a stance on a slope average to a height that
     depends on which one is left out (on the 30 deg of slope_45 the four span 0.33 m:
     0.29 m over fr, rl, rr, 0.21 m over fl, fr, rr), so the platform came down for one
-    lifted corner and not for the next, and a stance that had just landed rocked between
-    two corners for 4.7 s; on level ground both measures agree.
+    lifted corner and not for the next: one of the two causes of a stance spawned there
+    rocking between two corners for 4.7 s (docs/nodes.md, "Lifted wheels"); on level
+    ground both measures agree.
     """
     points = np.asarray(contact_points, dtype=float)
     up = np.asarray(lifted, dtype=bool)

@@ -310,9 +310,6 @@ class InverseVelocitySolverCore:
                     f_n, f_0, self.lift_load_fraction, previous=self._lifted_since >= 0,
                     heights=heights))
                 if lifted.any():
-                    # On three wheels the loads are statically determinate: the twist
-                    # error is the missing wheel itself, and the twist form would push its
-                    # unloaded diagonal partner down, tipping the platform onto it.
                     # A lifted wheel whose diagonal partner keeps its share is a corner
                     # of a twisted stance, millimetres off its ground, not a wheel past
                     # the diagonal of the other three: its leg starts from rest when the
@@ -329,6 +326,9 @@ class InverseVelocitySolverCore:
                         max(self.lift_min_clearance,
                             self._descent_from - self.lift_descent_depth),
                         self.lift_acceleration)
+                    # On three wheels the loads are statically determinate: the twist
+                    # error is the missing wheel itself, and the twist form would push its
+                    # unloaded diagonal partner down, tipping the platform onto it.
                     s_n = lifted_wheel_correction(lifted, min(self.lift_speed, ramp) + descent)
                     if descent > 0.0:
                         xi_dot = state_velocity(configuration, plane_normal, cmd_vel[:2],
