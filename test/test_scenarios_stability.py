@@ -72,9 +72,12 @@ def mode_run(run, tmp_path_factory):
 # too; the lifted-wheel response (the leg and the platform's descent) is the same in both
 # modes, and the stability posture plans on the four-wheel contact plane, low-passed over
 # 1 s. Keeping the partner loaded would take a posture planned on the three grounded
-# wheels within the event of 0.1 to 0.3 s: a lean at the roll rate limit (0.6 rad/s, 2 cm
-# of G in 0.2 s; the e_i at 0.05 m/s move it 1 cm), from the contact forces, which the
-# posture controller does not read. Not strict: on some runs step_down passes.
+# wheels within the event of 0.1 to 0.3 s. Tried (noise own / 101 / 102, in process): a
+# stability posture on the three grounded wheels while one is lifted, the search narrowed
+# to what the rate limits reach in 0.2 s, needs G moved about 3 cm (5-7 deg of lean) and
+# made it worse (step_up 0.45-0.74 s, step_down 1.24-1.68 s); a fixed fore-aft offset of
+# G off both diagonals halved step_up (0.15-0.22 s) and put G outside the three-wheel
+# triangle over a drop (step_down 1.62-1.71 s). Not strict: on some runs step_down passes.
 STEP_UP_OPEN = pytest.mark.xfail(strict=False, reason='issue 8 item 4: on step_up the '
                                  'wheels are unloaded 0.28-0.35 s in sum in stability '
                                  'against 0.31-0.36 s nominal, not three quarters of it')
