@@ -12,8 +12,9 @@ from .statics import contact_forces, gravity_wrench, minimum_norm_forces
 RECTANGLE_TWIST = np.array([0.5, -0.5, -0.5, 0.5])
 # The stance's diagonals, legs fl, fr, rl, rr.
 DIAGONALS = ((0, 3), (1, 2))
-# Each wheel's partner across the stance, fl, fr, rl, rr: rr, rl, fr, fl.
-PARTNERS = np.array([3, 2, 1, 0])
+# Each wheel's partner across the stance (its diagonal's other wheel), legs fl, fr, rl, rr.
+PARTNERS = np.array([next(a + b - leg for a, b in DIAGONALS if leg in (a, b))
+                     for leg in range(4)])
 
 
 def _values(value, size: int, name: str) -> list[float]:

@@ -302,8 +302,8 @@ class InverseVelocitySolverCore:
                 error[:4], np.zeros(4), self.contact_force_gain,
                 twist=twist if self.contact_force_form == 'twist' else None),
                 -self.max_normal_speed, self.max_normal_speed)
-            if self.lift_load_fraction > 0.0 and \
-                    (f_n < self.lift_load_fraction * f_0).any():
+            below = f_n < self.lift_load_fraction * f_0
+            if self.lift_load_fraction > 0.0 and below.any():
                 kinematics = leg_kinematics(self.geometry, configuration)
                 heights = wheel_heights(configuration, kinematics)
                 lifted, airborne = self.confirmed_lifts(stamp, lifted_wheels(
@@ -314,7 +314,7 @@ class InverseVelocitySolverCore:
                     # of a twisted stance, millimetres off its ground, not a wheel past
                     # the diagonal of the other three: its leg starts from rest when the
                     # lift is confirmed (docs/nodes.md, "Lifted wheels").
-                    corners = lifted & (f_n >= self.lift_load_fraction * f_0)[PARTNERS]
+                    corners = lifted & ~below[PARTNERS]
                     start = self.lift_delay if np.all(corners[lifted]) else 0.0
                     ramp = self.lift_acceleration * max(0.0, airborne - start)
                     clearance = grounded_clearance(kinematics.contact_points,
